@@ -1,0 +1,152 @@
+"""Circumferential clearance between a FS flank and the CS flank (formulation §6).
+
+Side s = +1 is the flank facing increasing φ, s = −1 the other. For a FS point P at
+polar (r_P, θ_P) in the wave-generator frame, the signed clearance to the CS flank of the
+same side, whose tooth space is centred at φ_b, is
+
+    g_s(P) = s · r_P · (φ_b + s·η_2(r_P) − θ_P),
+
+an arc length (mm) on the circle of radius r_P: positive for clearance, negative for
+interference. It is defined only in radial overlap, r_a2 ≤ r_P ≤ r_f2.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from ._geometry import geometry
+from ._positioning import Root
+from ._profiles import cs_half_angle, fs_flank_point, fs_half_angle
+
+METRICS = ("tip", "min", "softmin", "centerline")
+
+
+class Flank(NamedTuple):
+    """Clearance of one flank by one metric."""
+
+    j: jax.Array  # clearance, mm (finite even where not engaged; mask with ``engaged``)
+    engaged: jax.Array  # bool: the flank is in radial overlap with the CS
+
+
+def polar(x, y):
+    """Polar radius and angle (from +y toward +x) of the point (x, y) in S_w."""
+    return jnp.hypot(x, y), jnp.arctan2(x, y)
+
+
+def gap(geom, pressure_angle, x, y, phi_b, side):
+    """g_s of FS points (x, y) in S_w against the CS space centred at φ_b (mm).
+
+    Returns (g, in_overlap); g is finite everywhere, but a clearance only where
+    ``in_overlap`` (r_a2 ≤ r_P ≤ r_f2).
+    """
+    r, theta = polar(x, y)
+    g = side * r * (phi_b + side * cs_half_angle(geom, pressure_angle, r) - theta)
+    return g, (r >= geom.ra2) & (r <= geom.rf2)
+
+
+def clearance(design, x, y, phi, side):
+    """Public form of :func:`gap`: the CS space is the one engaged by the FS tooth at φ.
+
+    Args:
+        design: a :class:`swgjax.Design`.
+        x, y: deformed FS points in the wave-generator frame S_w, mm.
+        phi: undeformed axis angle of the FS tooth the points belong to, rad; the CS
+            space it engages is centred at φ_b = φ z_f/z_b.
+        side: +1 (flank facing increasing φ) or −1.
+
+    Returns:
+        (g, in_overlap): the signed clearance g_s (mm) and whether r_a2 ≤ r_P ≤ r_f2.
+    """
+    geom = geometry(design)
+    phi_b = phi * design.z_flex / design.z_circular
+    return gap(geom, design.pressure_angle, x, y, phi_b, side)
+
+
+def place(root: Root, rm, x_l, y_l):
+    """A FS point (x_l, y_l) of the tooth's own frame, placed on the deformed ring (S_w)."""
+    gamma = root.phi1 - root.mu
+    sg, cg = jnp.sin(gamma), jnp.cos(gamma)
+    x = root.rho * jnp.sin(root.phi1) + x_l * cg + (y_l - rm) * sg
+    y = root.rho * jnp.cos(root.phi1) - x_l * sg + (y_l - rm) * cg
+    return x, y
+
+
+class _Flank:
+    """The deformed FS flank of one side of one tooth, as a function of local radius."""
+
+    def __init__(self, design, geom, root, phi_b, side):
+        self.design, self.geom, self.root, self.phi_b, self.side = design, geom, root, phi_b, side
+
+    def point(self, r_local):
+        x_l, y_l = fs_flank_point(self.geom, self.design.pressure_angle, r_local, self.side)
+        return place(self.root, self.geom.rm, x_l, y_l)
+
+    def radius(self, r_local):
+        return jnp.hypot(*self.point(r_local))
+
+    def gap(self, r_local):
+        return gap(self.geom, self.design.pressure_angle, *self.point(r_local), self.phi_b, self.side)[0]
+
+    def local_radius_at(self, target, iterations: int = 6):
+        """Local radius in [r_ff1, r_a1] whose deformed radius is ``target`` (clipped).
+
+        Newton runs without gradients; one final differentiable step makes the gradient
+        that of the converged root (exact when the residual is zero).
+        """
+        lo, hi = self.geom.rff1, self.geom.ra1
+
+        def step(_, r):
+            f, df = jax.value_and_grad(lambda s: self.radius(s) - target)(r)
+            return jnp.clip(r - f / df, lo, hi)
+
+        guess = jnp.clip(target - (self.root.rho - self.geom.rm), lo, hi)
+        r = jax.lax.stop_gradient(jax.lax.fori_loop(0, iterations, step, guess))
+        return step(0, r)
+
+
+def _refine_minimum(flank: _Flank, r, g):
+    """Refine the sampled minimum of g by Newton on g′ = 0 inside its sample bracket."""
+    k = jnp.argmin(g)
+    n = r.shape[0]
+    lo = r[jnp.maximum(k - 1, 0)]
+    hi = r[jnp.minimum(k + 1, n - 1)]
+    dg = jax.grad(flank.gap)
+    d2g = jax.grad(dg)
+
+    def step(_, x):
+        curvature = d2g(x)
+        newton = x - dg(x) / jnp.where(curvature > 0, curvature, 1.0)
+        return jnp.clip(jnp.where(curvature > 0, newton, x), lo, hi)
+
+    x = jax.lax.stop_gradient(jax.lax.fori_loop(0, 4, step, r[k]))
+    # At an interior stationary point the gradient of g at fixed x is exact (envelope).
+    return jnp.minimum(jnp.min(g), flank.gap(x))
+
+
+def flank_clearance(design, root: Root, phi, side, metric: str, samples: int, tau) -> Flank:
+    """Clearance of flank ``side`` of the tooth at φ with root ``root``, by ``metric``."""
+    geom = geometry(design)
+    alpha = design.pressure_angle
+    phi_b = phi * design.z_flex / design.z_circular
+    flank = _Flank(design, geom, root, phi_b, side)
+    if metric == "tip":
+        g, engaged = gap(geom, alpha, *flank.point(geom.ra1), phi_b, side)
+        return Flank(g, engaged)
+    if metric == "centerline":
+        r_t, theta_t = polar(*place(root, geom.rm, 0.0, geom.ra1))  # T on the tooth axis
+        j = r_t * cs_half_angle(geom, alpha, r_t) - geom.ra1 * fs_half_angle(geom, alpha, geom.ra1)
+        j = j - side * r_t * (theta_t - phi_b)
+        return Flank(j, (r_t >= geom.ra2) & (r_t <= geom.rf2))
+    if metric in ("min", "softmin"):
+        engaged = (flank.radius(geom.ra1) >= geom.ra2) & (flank.radius(geom.rff1) <= geom.rf2)
+        r_lo = flank.local_radius_at(geom.ra2)
+        r_hi = jnp.maximum(flank.local_radius_at(geom.rf2), r_lo)
+        r = r_lo + (r_hi - r_lo) * jnp.linspace(0.0, 1.0, samples)
+        g = jax.vmap(flank.gap)(r)
+        if metric == "softmin":
+            return Flank(-tau * jax.nn.logsumexp(-g / tau), engaged)
+        return Flank(_refine_minimum(flank, r, g), engaged)
+    raise ValueError(f"metric={metric!r}: allowed are " + ", ".join(METRICS))

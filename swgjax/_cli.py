@@ -1,0 +1,45 @@
+"""The ``swgjax`` command line: ``swgjax COMMAND ...``.
+
+Built-in commands register themselves through :data:`COMMANDS`; other installed packages
+(e.g. ``optim``) add commands through the entry-point group ``swgjax.commands``, each an
+object ``register(subparsers)``. swgjax itself never imports them by name.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from importlib.metadata import entry_points
+
+COMMANDS = ("swgjax._compare",)
+"""Modules whose ``register(subparsers)`` adds a built-in subcommand."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="swgjax", description="Backlash of strain wave gears.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as e:  # optional built-in capability not installed
+            if e.name != name:
+                raise
+            continue
+        module.register(sub)
+    for ep in entry_points(group="swgjax.commands"):
+        ep.load()(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args) or 0
+    except ValueError as e:
+        print(f"swgjax {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

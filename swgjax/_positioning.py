@@ -1,0 +1,119 @@
+"""Tooth-root positioning on the deformed neutral line (formulation §4).
+
+A FS tooth with undeformed axis angle φ has its root point at polar (ρ, φ_1) on the
+deformed neutral line, and its axis makes the angle μ with the radius vector (pointing at
+γ = φ_1 − μ). Four positionings:
+
+- ``linear``: ρ = r_m + w(φ), φ_1 = φ + v/r_m, μ = arctan(w′/ρ);
+- ``ivanov``: as ``linear`` but with Ivanov's small-angle μ ≈ w′/r_m;
+- ``displacement``: ρ = r_m + w(φ), φ_1 = φ + arcsin(v/ρ), μ = arctan(w′/ρ);
+- ``arclength``: φ_1 solves A(φ_1) = r_m φ with A the arc length of the polar curve
+  ρ(t) = r_m + w(t); then ρ = r_m + w(φ_1), μ = arctan(w′(φ_1)/ρ).
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._safe import safe_arcsin
+from ._wave_generator import displacement
+
+POSITIONINGS = ("linear", "ivanov", "displacement", "arclength")
+
+
+class Root(NamedTuple):
+    """Root point of one tooth on the deformed neutral line."""
+
+    rho: jax.Array  # polar radius of the root point, mm
+    phi1: jax.Array  # polar angle of the root point, rad
+    mu: jax.Array  # tilt of the tooth axis from the radius vector, rad
+    residual: jax.Array  # |A(φ_1) − r_m φ| of the arc-length solve, mm (0 otherwise)
+
+
+class Solver(NamedTuple):
+    """Settings of the arc-length root solve (static)."""
+
+    newton_iterations: int = 6  # fixed Newton steps from φ_1⁰ = φ + v/r_m
+    quadrature_nodes: int = 24  # Gauss–Legendre nodes per smooth piece of A
+    implicit: bool = True  # gradients by the implicit function theorem (else unrolled)
+
+
+@functools.lru_cache(maxsize=None)
+def _gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    nodes, weights = np.polynomial.legendre.leggauss(n)
+    return nodes, weights
+
+
+def _integrate(f, a, b, n: int):
+    """∫_a^b f by n-point Gauss–Legendre (exact to machine precision for smooth f)."""
+    nodes, weights = _gauss_legendre(n)
+    half = (b - a) / 2
+    t = (a + b) / 2 + half * jnp.asarray(nodes)
+    return half * jnp.sum(jnp.asarray(weights) * f(t))
+
+
+def _speed(design, rm, t):
+    """|dC/dt| = √(ρ² + ρ′²) of the polar curve ρ(t) = r_m + w(t), mm/rad."""
+    d = displacement(design, t)
+    rho = rm + d.w
+    return jnp.sqrt(rho * rho + d.dw * d.dw)
+
+
+def arc_length(design, rm, phi1, nodes: int):
+    """A(φ_1) = ∫₀^{φ_1} √(ρ² + ρ′²) dt (mm), split where the field has a kink.
+
+    The four-roller field is only C² at |t| = β, so the integral is split there (and the
+    split point is clipped into [−|φ_1|, |φ_1|] so that each piece is smooth).
+    """
+    f = functools.partial(_speed, design, rm)
+    if design.wave_generator != "four_roller":
+        return _integrate(f, 0.0, phi1, nodes)
+    split = jnp.clip(phi1, -design.roller_angle, design.roller_angle)
+    return _integrate(f, 0.0, split, nodes) + _integrate(f, split, phi1, nodes)
+
+
+def _arclength_phi1(design, rm, phi, solver: Solver):
+    """φ_1 with A(φ_1) = r_m φ by fixed-iteration Newton; returns (φ_1, residual)."""
+    v = displacement(design, phi).v
+
+    def residual_fn(phi1):
+        return arc_length(design, rm, phi1, solver.quadrature_nodes) - rm * phi
+
+    def newton(f, x0):
+        def step(_, x):
+            return x - f(x) / _speed(design, rm, x)
+
+        return jax.lax.fori_loop(0, solver.newton_iterations, step, x0)
+
+    x0 = phi + v / rm
+    if solver.implicit:
+        phi1 = jax.lax.custom_root(residual_fn, x0, newton, lambda g, y: y / g(1.0))
+    else:
+        phi1 = newton(residual_fn, x0)
+    return phi1, jnp.abs(residual_fn(phi1))
+
+
+def position(design, rm, phi, positioning: str, solver: Solver = Solver()) -> Root:
+    """Root point of the tooth at undeformed axis angle ``phi`` (rad), for a scalar φ."""
+    if positioning == "arclength":
+        phi1, residual = _arclength_phi1(design, rm, phi, solver)
+        d = displacement(design, phi1)
+        rho = rm + d.w
+        return Root(rho, phi1, jnp.arctan2(d.dw, rho), residual)
+    d = displacement(design, phi)
+    rho = rm + d.w
+    zero = jnp.zeros_like(rho)
+    if positioning == "displacement":
+        return Root(rho, phi + safe_arcsin(d.v / rho), jnp.arctan2(d.dw, rho), zero)
+    phi1 = phi + d.v / rm
+    if positioning == "linear":
+        return Root(rho, phi1, jnp.arctan2(d.dw, rho), zero)
+    if positioning == "ivanov":
+        return Root(rho, phi1, d.dw / rm, zero)
+    raise ValueError(f"positioning={positioning!r}: allowed are " + ", ".join(POSITIONINGS))
+

@@ -1,0 +1,50 @@
+"""Involute tooth profiles of the FS and the CS (formulation §5).
+
+Half-angles are measured from the tooth (FS) or space (CS) axis in the gear's own
+undeformed frame, whose axis is +y. Functions take ``xp`` (``jax.numpy`` by default, or
+``numpy`` for concrete checks) so that validation and the pipeline share one definition.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from ._safe import safe_sqrt
+
+
+def involute_at_radius(r, rb, xp=jnp):
+    """inv(arccos(rb/r)) = tan a − a, written without ``arccos``.
+
+    With t = √(r² − rb²)/rb = tan a this is t − arctan t. The square root is guarded, so
+    values and gradients are finite at (and, clamped to 0, below) the base circle.
+    """
+    t = safe_sqrt(r * r - rb * rb, xp=xp) / rb
+    return t - xp.arctan(t)
+
+
+def involute(a, xp=jnp):
+    """inv(a) = tan a − a."""
+    return xp.tan(a) - a
+
+
+def fs_half_angle(geom, pressure_angle, r, xp=jnp):
+    """FS tooth half-angle δ_1(r) = s_1/(2 r_1) + inv α − inv(arccos(r_b1/r)), rad."""
+    return geom.s1 / (2 * geom.r1) + involute(pressure_angle, xp) - involute_at_radius(r, geom.rb1, xp)
+
+
+def cs_half_angle(geom, pressure_angle, r, xp=jnp):
+    """CS space half-angle η_2(r) = e_2/(2 r_2) + inv α − inv(arccos(r_b2/r)), rad.
+
+    The space is widest at the CS tip circle r_a2 and narrows toward its root r_f2.
+    """
+    return geom.e2 / (2 * geom.r2) + involute(pressure_angle, xp) - involute_at_radius(r, geom.rb2, xp)
+
+
+def fs_flank_point(geom, pressure_angle, r, side, xp=jnp):
+    """Point of the FS flank at local radius ``r`` in the tooth's own frame, mm.
+
+    ``side`` = +1 is the right flank (+x, facing increasing φ), −1 its mirror.
+    Returns (x_l, y_l).
+    """
+    delta = fs_half_angle(geom, pressure_angle, r, xp)
+    return side * r * xp.sin(delta), r * xp.cos(delta)

@@ -1,0 +1,211 @@
+"""Validation of designs: every check names the parameter, its value and the allowed range.
+
+The checks are written once, generic over ``numpy`` and ``jax.numpy``: concrete designs
+are rejected on construction with a ``ValueError``; traced designs get a boolean
+validity mask (:func:`valid_mask`) that the pipeline turns into a run-time error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from types import SimpleNamespace
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import _profiles, _wave_generator
+from ._geometry import geometry
+
+_DEG = 180 / math.pi
+
+
+class Check(NamedTuple):
+    """One validity condition over a (possibly batched) design."""
+
+    parameter: str  # the design field the user should change
+    value: object  # that field's value (degrees for angles), broadcastable to the batch
+    ok: object  # boolean mask, True where the condition holds
+    allowed: str  # the allowed range, in words
+    detail: str = ""  # name of a derived quantity that shows why, e.g. "tip thickness"
+    quantity: object = None  # its value (mm), broadcastable to the batch
+
+
+def static_errors(design) -> list[str]:
+    """Messages for invalid static fields (tooth counts, wave-generator kind)."""
+    errors = []
+    zf, zb = design.z_flex, design.z_circular
+    if not isinstance(zf, (int, np.integer)) or zf < 4:
+        errors.append(f"z_flex={zf!r} is invalid: allowed is an integer >= 4")
+    if not isinstance(zb, (int, np.integer)):
+        errors.append(f"z_circular={zb!r} is invalid: allowed is an integer")
+    elif isinstance(zf, (int, np.integer)) and (zb <= zf or (zb - zf) % 2):
+        errors.append(
+            f"z_circular={zb} is invalid for z_flex={zf}: allowed is z_circular > z_flex "
+            "with z_circular - z_flex even"
+        )
+    kinds = _wave_generator.WAVE_GENERATOR_KINDS
+    if design.wave_generator not in kinds:
+        errors.append(
+            f"wave_generator={design.wave_generator!r} is invalid: allowed are "
+            + ", ".join(repr(k) for k in kinds)
+        )
+    return errors
+
+
+def checks(design, xp=np) -> list[Check]:
+    """All real-valued validity conditions of ``design``, in the order they are reported."""
+    g = geometry(design, xp)
+    alpha = design.pressure_angle
+    w0s = design.deformation
+    out = [
+        Check("module", design.module, design.module > 0, "module > 0 mm"),
+        Check("addendum", design.addendum, design.addendum > 0, "addendum > 0"),
+        Check("clearance", design.clearance, design.clearance >= 0, "clearance >= 0"),
+        Check("rim_thickness", design.rim_thickness, design.rim_thickness > 0, "rim_thickness > 0 mm"),
+        Check("pressure_angle", alpha * _DEG, (alpha > 0) & (alpha < math.pi / 4), "0 < pressure_angle < 45 deg"),
+        Check("deformation", w0s, w0s > 0, "deformation (w0*) > 0"),
+    ]
+    if design.wave_generator == "four_roller":
+        beta = design.roller_angle
+        limit = _wave_generator.BETA_LIMIT
+        out.append(
+            Check(
+                "roller_angle",
+                beta * _DEG,
+                (beta >= 0) & (beta < limit),
+                f"0 <= roller_angle < {limit * _DEG:.4f} deg (beyond it C(beta) <= 4/pi)",
+            )
+        )
+    out.append(
+        Check(
+            "rim_thickness",
+            design.rim_thickness,
+            g.rin > 0,
+            "a rim inner radius r_f1 - rim_thickness > 0 mm",
+            "rim inner radius",
+            g.rin,
+        )
+    )
+    ratio = _wave_generator.minimum_ratio(design.wave_generator, design.roller_angle, xp)
+    w0s_max = g.rm / (design.module * -ratio)
+    out.append(
+        Check(
+            "deformation",
+            w0s,
+            w0s < w0s_max,
+            "deformation (w0*) < r_m/(m*|min w/w0|), else the neutral layer self-intersects",
+            "that bound",
+            w0s_max,
+        )
+    )
+    tip_thickness = 2 * g.ra1 * _profiles.fs_half_angle(g, alpha, g.ra1, xp)
+    out.append(
+        Check(
+            "addendum",
+            design.addendum,
+            (g.ra1 > g.rb1) & (tip_thickness > 0),
+            "a FS tooth that is not pointed (tip thickness > 0 mm); lower addendum or "
+            "shift_flex, or raise pressure_angle",
+            "FS tip thickness",
+            tip_thickness,
+        )
+    )
+    out.append(
+        Check(
+            "addendum",
+            design.addendum,
+            g.ra2 > g.rb2,
+            "a CS tip radius r_a2 above the CS base radius r_b2",
+            "r_a2 - r_b2",
+            g.ra2 - g.rb2,
+        )
+    )
+    root_width = 2 * g.rf2 * _profiles.cs_half_angle(g, alpha, g.rf2, xp)
+    out.append(
+        Check(
+            "shift_circular",
+            design.shift_circular,
+            root_width > 0,
+            "a CS space that stays open to its root (width at r_f2 > 0 mm); lower "
+            "addendum or clearance, or raise shift_circular",
+            "CS space width at its root",
+            root_width,
+        )
+    )
+    return out
+
+
+def _as_numpy(design) -> SimpleNamespace:
+    """The design's fields as float numpy arrays, without re-running the constructor."""
+    values = {f.name: getattr(design, f.name) for f in dataclasses.fields(design)}
+    for name, value in values.items():
+        if not isinstance(value, (str, int, np.integer)):
+            values[name] = np.asarray(value, dtype=float)
+    return SimpleNamespace(**values)
+
+
+def is_concrete(design) -> bool:
+    """True when every real leaf is a concrete number or array (not a tracer)."""
+    for leaf in jax.tree_util.tree_leaves(design):
+        if isinstance(leaf, jax.core.Tracer):
+            return False
+        try:
+            np.asarray(leaf, dtype=float)
+        except (TypeError, ValueError):
+            return False
+    return True
+
+
+def violations(design) -> list[tuple[int | None, str]]:
+    """(flat batch index or None, message) for every invalid element, in index order.
+
+    Static fields are checked first. A batched design (leaves of a common broadcast
+    shape) reports each failing element once, with the first condition it violates.
+    """
+    static = static_errors(design)
+    if static:
+        return [(None, msg) for msg in static]
+    leaves = _as_numpy(design)
+    out = []
+    with np.errstate(all="ignore"):
+        found = checks(leaves, np)
+        shape = np.broadcast_shapes(*(np.shape(c.ok) for c in found))
+        reported = np.zeros(shape, bool)
+        for c in found:
+            bad = ~np.broadcast_to(np.asarray(c.ok, bool), shape) & ~reported
+            reported |= bad
+            value = np.broadcast_to(np.asarray(c.value, float), shape)
+            quantity = None if c.quantity is None else np.broadcast_to(np.asarray(c.quantity, float), shape)
+            for idx in np.argwhere(bad):
+                idx = tuple(idx)
+                index = int(np.ravel_multi_index(idx, shape)) if shape else None
+                unit = " deg" if c.parameter in ("pressure_angle", "roller_angle") else ""
+                why = f" ({c.detail} = {quantity[idx]:.6g})" if c.detail else ""
+                out.append((index, f"{c.parameter}={value[idx]:.6g}{unit} is invalid{why}: allowed is {c.allowed}"))
+    return sorted(out, key=lambda t: -1 if t[0] is None else t[0])
+
+
+def validate_design(design) -> None:
+    """Raise ``ValueError`` if a concrete ``design`` is invalid; do nothing if traced."""
+    static = static_errors(design)
+    if static:
+        raise ValueError("; ".join(static))
+    if not is_concrete(design):
+        return
+    found = violations(design)
+    if found:
+        index, msg = found[0]
+        where = "" if index is None else f"design {index} of the batch: "
+        more = f" (and {len(found) - 1} more invalid)" if len(found) > 1 else ""
+        raise ValueError(where + msg + more)
+
+
+def valid_mask(design):
+    """Boolean validity of a (possibly traced or batched) design: the same conditions."""
+    ok = jnp.asarray(True)
+    for c in checks(design, jnp):
+        ok = ok & c.ok
+    return ok
