@@ -28,7 +28,9 @@ class Backlash(NamedTuple):
 
     Clearances are NaN where the flank is not engaged (out of radial overlap): mask them
     with ``engaged_plus``/``engaged_minus``. The NaN is a constant, so gradients of masked
-    expressions (``jnp.where(engaged, j, 0)``) stay finite.
+    expressions (``jnp.where(engaged, j, 0)``) stay finite. ``overlap`` is the signed
+    depth by which the metric's flank span reaches into the CS radial band [r_a2, r_f2]
+    (engaged iff ≥ 0 on both flanks): a smooth measure for engagement weights.
     """
 
     phi: jax.Array  # undeformed FS tooth axis angle, rad
@@ -37,6 +39,7 @@ class Backlash(NamedTuple):
     engaged: jax.Array  # both flanks engaged
     engaged_plus: jax.Array  # the + flank is in radial overlap with the CS
     engaged_minus: jax.Array  # the − flank is in radial overlap with the CS
+    overlap: jax.Array  # signed radial overlap depth of the tooth (both flanks), mm
     rho: jax.Array  # polar radius of the tooth root point, mm
     phi1: jax.Array  # polar angle of the tooth root point, rad
     mu: jax.Array  # tilt of the tooth axis from the radius vector, rad
@@ -125,6 +128,7 @@ def backlash(
             engaged=plus.engaged & minus.engaged,
             engaged_plus=plus.engaged,
             engaged_minus=minus.engaged,
+            overlap=jnp.minimum(plus.overlap, minus.overlap),
             rho=root.rho,
             phi1=root.phi1,
             mu=root.mu,

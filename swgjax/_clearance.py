@@ -28,12 +28,22 @@ class Flank(NamedTuple):
     """Clearance of one flank by one metric."""
 
     j: jax.Array  # clearance, mm (finite even where not engaged; mask with ``engaged``)
-    engaged: jax.Array  # bool: the flank is in radial overlap with the CS
+    overlap: jax.Array  # signed radial overlap depth, mm: engaged iff overlap >= 0
+
+    @property
+    def engaged(self):
+        """The flank is in radial overlap with the CS."""
+        return self.overlap >= 0
 
 
 def polar(x, y):
     """Polar radius and angle (from +y toward +x) of the point (x, y) in S_w."""
     return jnp.hypot(x, y), jnp.arctan2(x, y)
+
+
+def _depth(geom, r_low, r_high):
+    """Signed depth (mm) of the radial span [r_low, r_high] into [r_a2, r_f2]."""
+    return jnp.minimum(r_high - geom.ra2, geom.rf2 - r_low)
 
 
 def gap(geom, pressure_angle, x, y, phi_b, side):
@@ -44,7 +54,7 @@ def gap(geom, pressure_angle, x, y, phi_b, side):
     """
     r, theta = polar(x, y)
     g = side * r * (phi_b + side * cs_half_angle(geom, pressure_angle, r) - theta)
-    return g, (r >= geom.ra2) & (r <= geom.rf2)
+    return g, _depth(geom, r, r) >= 0
 
 
 def clearance(design, x, y, phi, side):
@@ -133,20 +143,21 @@ def flank_clearance(design, root: Root, phi, side, metric: str, samples: int, ta
     phi_b = phi * design.z_flex / design.z_circular
     flank = _Flank(design, geom, root, phi_b, side)
     if metric == "tip":
-        g, engaged = gap(geom, alpha, *flank.point(geom.ra1), phi_b, side)
-        return Flank(g, engaged)
+        x, y = flank.point(geom.ra1)
+        r_tip = jnp.hypot(x, y)
+        return Flank(gap(geom, alpha, x, y, phi_b, side)[0], _depth(geom, r_tip, r_tip))
     if metric == "centerline":
         r_t, theta_t = polar(*place(root, geom.rm, 0.0, geom.ra1))  # T on the tooth axis
         j = r_t * cs_half_angle(geom, alpha, r_t) - geom.ra1 * fs_half_angle(geom, alpha, geom.ra1)
         j = j - side * r_t * (theta_t - phi_b)
-        return Flank(j, (r_t >= geom.ra2) & (r_t <= geom.rf2))
+        return Flank(j, _depth(geom, r_t, r_t))
     if metric in ("min", "softmin"):
-        engaged = (flank.radius(geom.ra1) >= geom.ra2) & (flank.radius(geom.rff1) <= geom.rf2)
+        overlap = _depth(geom, flank.radius(geom.rff1), flank.radius(geom.ra1))
         r_lo = flank.local_radius_at(geom.ra2)
         r_hi = jnp.maximum(flank.local_radius_at(geom.rf2), r_lo)
         r = r_lo + (r_hi - r_lo) * jnp.linspace(0.0, 1.0, samples)
         g = jax.vmap(flank.gap)(r)
         if metric == "softmin":
-            return Flank(-tau * jax.nn.logsumexp(-g / tau), engaged)
-        return Flank(_refine_minimum(flank, r, g), engaged)
+            return Flank(-tau * jax.nn.logsumexp(-g / tau), overlap)
+        return Flank(_refine_minimum(flank, r, g), overlap)
     raise ValueError(f"metric={metric!r}: allowed are " + ", ".join(METRICS))
