@@ -36,5 +36,6 @@ from ._wave_generator import BETA_LIMIT as BETA_LIMIT
 from ._wave_generator import WAVE_GENERATOR_KINDS as WAVE_GENERATOR_KINDS
 from ._wave_generator import Displacement as Displacement
 from ._wave_generator import displacement as displacement
+from . import fem as fem
 
 __version__ = "0.1.0"

@@ -1,0 +1,33 @@
+"""FEM validation model of the toothed flexspline ring (formulation §7).
+
+A quarter ring of 8-node serendipity quadrilaterals (plane stress, 3×3 Gauss) with
+involute teeth, loaded by the wave generator through u·e_r = w(Θ) on the inner surface.
+Element kernels are JAX (vmapped, tangents by autodiff); linear systems are solved by
+``scipy.sparse``. Lengths mm, E in MPa, angles rad; frame S_w with Θ from +y toward +x.
+"""
+
+from ._compare import Study as Study
+from ._compare import analytic as analytic
+from ._compare import deviation_table as deviation_table
+from ._compare import linear_vs_nonlinear as linear_vs_nonlinear
+from ._compare import method_errors as method_errors
+from ._compare import run_study as run_study
+from ._compare import verdicts as verdicts
+from ._inp import inp_text as inp_text
+from ._inp import write_inp as write_inp
+from ._mesh import LEVELS as LEVELS
+from ._mesh import Mesh as Mesh
+from ._mesh import Resolution as Resolution
+from ._mesh import build_mesh as build_mesh
+from ._mesh import check_jacobians as check_jacobians
+from ._post import RimStress as RimStress
+from ._post import ToothResults as ToothResults
+from ._post import neutral_results as neutral_results
+from ._post import rim_von_mises as rim_von_mises
+from ._post import tooth_results as tooth_results
+from ._solve import ConvergenceError as ConvergenceError
+from ._solve import Material as Material
+from ._solve import Solution as Solution
+from ._solve import constraints as constraints
+from ._solve import solve_linear as solve_linear
+from ._solve import solve_nonlinear as solve_nonlinear

@@ -1,0 +1,242 @@
+"""The theory-vs-FEM study: FEM (linear and nonlinear) beside every analytic preset.
+
+Pairings for the clearance error of a method against the FEM: a method is compared with
+the FEM clearance of its own metric (``tip`` for ``displacement``, ``min`` for ``shen``
+and ``arclength``); ``ivanov``'s ``centerline`` approximates the tip clearance, so it is
+compared with the FEM ``tip``. A second, like-for-like comparison uses the ``min``
+metric for every positioning, which isolates the positioning. The FEM reference is the
+nonlinear solve.
+
+Theory quantities per method, from its root point (ρ, φ_1) and tilt μ: w = ρ − r_m,
+v = ρ sin θ_v (the component along e_θ(φ)), θ_v = φ_1 − φ.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+from .._backlash import PRESETS, backlash
+from .._geometry import geometry
+from ._mesh import build_mesh
+from ._post import ToothResults, rim_von_mises, tooth_results
+from ._solve import Material, solve_linear, solve_nonlinear
+
+UM = 1e3  # µm per mm
+SPLIT_DEG = 30.0  # "beyond about 30°" of the seed's second claim
+V_TOL = 1e-5  # mm (10 nm): |v| − |v_FEM| must exceed this to count as "exceeds"
+
+OWN_FEM_METRIC = {"ivanov": "tip", "shen": "min", "displacement": "tip", "arclength": "min"}
+
+
+class Study(NamedTuple):
+    """Everything the comparison reports."""
+
+    design: object
+    mesh: object
+    linear: object  # Solution
+    nonlinear: object  # Solution
+    fem: dict  # {"linear": ToothResults, "nonlinear": ToothResults}
+    methods: dict  # {preset: ToothResults} (j_* = own metric, j_*_min = positioning:min)
+    stress: dict  # {"linear": RimStress, "nonlinear": RimStress}
+    timings: dict  # seconds
+
+
+def analytic(design, phi) -> dict:
+    """{preset: ToothResults} of the analytic presets at the tooth angles ``phi``."""
+    rm = float(geometry(design, np).rm)
+    out = {}
+    for name, (positioning, metric) in PRESETS.items():
+        own = backlash(design, phi, method=name)
+        mn = own if metric == "min" else backlash(design, phi, method=f"{positioning}:min")
+        rho, phi1 = np.asarray(own.rho), np.asarray(own.phi1)
+        out[name] = ToothResults(
+            phi=np.asarray(phi),
+            j_plus=np.asarray(own.j_plus),
+            j_minus=np.asarray(own.j_minus),
+            j_plus_min=np.asarray(mn.j_plus),
+            j_minus_min=np.asarray(mn.j_minus),
+            w=rho - rm,
+            v=rho * np.sin(phi1 - phi),
+            theta_v=phi1 - phi,
+            phi1=phi1,
+            mu=np.asarray(own.mu),
+            rho=rho,
+        )
+    return out
+
+
+def run_study(design, resolution, material: Material = Material(), *, steps: int = 2, progress=None) -> Study:
+    """Mesh, solve linear and nonlinear, post-process, and evaluate the analytic presets."""
+    t0 = time.perf_counter()
+    mesh = build_mesh(design, resolution)
+    if progress:
+        s = mesh.stats()
+        progress(f"mesh: {s['elements']} CPS8 elements, {s['nodes']} nodes, {s['dofs']} dofs")
+    t1 = time.perf_counter()
+    lin = solve_linear(mesh, design, material, progress=progress)
+    nl = solve_nonlinear(mesh, design, material, steps=steps, progress=progress)
+    t2 = time.perf_counter()
+    fem = {"linear": tooth_results(mesh, design, lin.u), "nonlinear": tooth_results(mesh, design, nl.u)}
+    stress = {
+        "linear": rim_von_mises(mesh, lin.u, material, False),
+        "nonlinear": rim_von_mises(mesh, nl.u, material, True),
+    }
+    t3 = time.perf_counter()
+    if progress:
+        progress("analytic presets: " + ", ".join(PRESETS))
+    methods = analytic(design, mesh.phi)
+    t4 = time.perf_counter()
+    timings = {
+        "mesh": t1 - t0,
+        "linear": lin.timings["total"],
+        "nonlinear": nl.timings["total"],
+        "post": t3 - t2,
+        "analytic": t4 - t3,
+        "total": t4 - t0,
+    }
+    return Study(design, mesh, lin, nl, fem, methods, stress, timings)
+
+
+def _fem_j(fem: ToothResults, metric: str):
+    return (fem.j_plus, fem.j_minus) if metric == "tip" else (fem.j_plus_min, fem.j_minus_min)
+
+
+class Error(NamedTuple):
+    """Clearance error of a method against the FEM over the flanks engaged in both."""
+
+    max: float  # max |Δj|, mm
+    rms: float  # mm
+    phi_at_max: float  # rad
+    max_low: float  # max |Δj| for φ ≤ 30°, mm
+    max_high: float  # max |Δj| for φ > 30°, mm
+    count: int  # compared flanks
+
+
+def clearance_error(phi, pairs) -> Error:
+    """Statistics of |j_theory − j_FEM| over ``pairs`` [(theory, fem), ...] of (T,) arrays."""
+    d = np.concatenate([t - f for t, f in pairs])
+    p = np.concatenate([phi for _ in pairs])
+    ok = np.isfinite(d)
+    d, p = np.abs(d[ok]), p[ok]
+    low = p <= math.radians(SPLIT_DEG)
+    k = int(np.argmax(d))
+    return Error(
+        float(d[k]), float(np.sqrt(np.mean(d * d))), float(p[k]),
+        float(d[low].max(initial=0.0)), float(d[~low].max(initial=0.0)), int(d.size),
+    )
+
+
+def method_errors(study: Study, reference: str = "nonlinear", like_for_like: bool = False) -> dict:
+    """{preset: Error} against the FEM (own-metric pairing, or ``min`` for all)."""
+    fem = study.fem[reference]
+    out = {}
+    for name, r in study.methods.items():
+        if like_for_like:
+            pairs = [(r.j_plus_min, fem.j_plus_min), (r.j_minus_min, fem.j_minus_min)]
+        else:
+            fp, fm = _fem_j(fem, OWN_FEM_METRIC[name])
+            pairs = [(r.j_plus, fp), (r.j_minus, fm)]
+        out[name] = clearance_error(r.phi, pairs)
+    return out
+
+
+DEVIATION_ROWS = (
+    ("w", "displacement", "w", UM, "um"),
+    ("v", "displacement", "v", UM, "um"),
+    ("mu", "displacement", "mu", 1.0, "rad"),
+    ("theta_v", "displacement", "theta_v", 1.0, "rad"),
+    ("phi_1", "arclength", "phi1", 1.0, "rad"),
+)
+"""(quantity, method, ToothResults field, display scale, unit) of the deviation table."""
+
+
+def deviation_table(study: Study, reference: str = "nonlinear") -> list[dict]:
+    """Rows: theory range, FEM range, max |theory − FEM| and the φ where it occurs (SI-ish units)."""
+    fem = study.fem[reference]
+    rows = []
+    for quantity, method, field, scale, unit in DEVIATION_ROWS:
+        t, f = getattr(study.methods[method], field), getattr(fem, field)
+        d = np.abs(t - f)
+        k = int(np.argmax(d))
+        rows.append(
+            {
+                "quantity": quantity, "method": method, "unit": unit,
+                "theory_range": [float(t.min() * scale), float(t.max() * scale)],
+                "fem_range": [float(f.min() * scale), float(f.max() * scale)],
+                "max_deviation": float(d[k] * scale), "phi_deg": float(math.degrees(fem.phi[k])),
+            }
+        )
+    return rows
+
+
+def verdicts(study: Study) -> list[dict]:
+    """The seed's three claims, each held or not with the numbers behind it."""
+    own = method_errors(study)
+    lfl = method_errors(study, like_for_like=True)
+    best = min(own, key=lambda n: own[n].rms)
+    best_lfl = min(lfl, key=lambda n: lfl[n].rms)
+    ranking = ", ".join(f"{n} {own[n].rms * UM:.3f}" for n in sorted(own, key=lambda n: own[n].rms))
+    out = [
+        {
+            "claim": "the arc-length method is closest to the FEM",
+            "held": best == "arclength",
+            "text": (
+                f"closest is {best} (RMS |dj| vs nonlinear FEM, um: {ranking}); with the min metric "
+                f"for every positioning the closest is {best_lfl} (arclength "
+                f"{lfl['arclength'].rms * UM:.3f} um RMS, max {lfl['arclength'].max * UM:.3f} um at "
+                f"{math.degrees(lfl['arclength'].phi_at_max):.1f} deg)"
+            ),
+        }
+    ]
+    orig, improved = ("ivanov", "shen"), ("displacement", "arclength")
+    hi_orig = min(own[n].max_high for n in orig)
+    hi_impr = max(own[n].max_high for n in improved)
+    grows = all(own[n].max_high > own[n].max_low for n in orig)
+    out.append(
+        {
+            "claim": f"the original methods deviate most beyond about {SPLIT_DEG:.0f} deg",
+            "held": bool(hi_orig > hi_impr and grows),
+            "text": "max |dj| for phi > 30 deg / <= 30 deg, um: "
+            + "; ".join(f"{n} {own[n].max_high * UM:.3f} / {own[n].max_low * UM:.3f}" for n in own),
+        }
+    )
+    dm, fem = study.methods["displacement"], study.fem["nonlinear"]
+    excess = np.abs(dm.v) - np.abs(fem.v)
+    zone = fem.phi[excess > V_TOL]
+    k = int(np.argmax(excess))
+    zone_text = (
+        f"in {zone.size} teeth, {math.degrees(zone.min()):.1f}-{math.degrees(zone.max()):.1f} deg"
+        if zone.size else "nowhere"
+    )
+    out.append(
+        {
+            "claim": "the theory's v exceeds v_FEM in some zones",
+            "held": bool(zone.size > 0),
+            "text": (
+                f"|v| - |v_FEM| > {V_TOL * UM:.2f} um {zone_text}; largest excess "
+                f"{excess[k] * UM:.3f} um at {math.degrees(fem.phi[k]):.1f} deg, smallest "
+                f"{excess.min() * UM:.3f} um (displacement-method v vs nonlinear FEM)"
+            ),
+        }
+    )
+    return out
+
+
+def linear_vs_nonlinear(study: Study) -> dict:
+    """Max |nonlinear − linear| FEM differences (mm) of j (tip, min), w, v and ρ."""
+    a, b = study.fem["linear"], study.fem["nonlinear"]
+    out = {}
+    for key, fields in (
+        ("j_tip", ("j_plus", "j_minus")), ("j_min", ("j_plus_min", "j_minus_min")),
+        ("w", ("w",)), ("v", ("v",)), ("rho", ("rho",)), ("theta_v", ("theta_v",)), ("mu", ("mu",)),
+    ):
+        d = np.concatenate([getattr(b, f) - getattr(a, f) for f in fields])
+        p = np.concatenate([b.phi for _ in fields])
+        ok = np.isfinite(d)
+        k = int(np.argmax(np.abs(np.where(ok, d, 0.0))))
+        out[key] = {"max_abs": float(abs(d[k])), "signed": float(d[k]), "phi_deg": float(math.degrees(p[k]))}
+    return out

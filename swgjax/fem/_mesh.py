@@ -1,0 +1,252 @@
+"""Structured mesh of the quarter flexspline ring with involute teeth (formulation §7).
+
+Frame: the wave-generator frame S_w, polar angle Θ from +y toward +x, so the point
+(r, Θ) is r·(sin Θ, cos Θ). The quarter 0 ≤ Θ ≤ π/2 runs from the major axis (+y, Θ = 0,
+where x = 0) to the minor axis (+x, Θ = π/2, where y = 0).
+
+Blocks, all meshed with 8-node serendipity quadrilaterals on a polar grid:
+
+- the rim r_in ≤ r ≤ r_f1, ``rim`` element layers (even, so that r_m = (r_in + r_f1)/2
+  is a node line);
+- per tooth k (axis at φ_k = 2πk/z_f) and side s = ±1, a half-tooth block from the axis to
+  the involute flank, ``tooth`` elements across and ``height`` along r_f1 ≤ r ≤ r_a1. The
+  node at local radius r and fraction f ∈ [0, 1] is at polar (r, φ_k + s f δ_1(r)), with
+  δ_1 the FS half-angle of :func:`swgjax._profiles.fs_half_angle` (below r_b1 it is
+  constant: a radial flank). Flank and tip-corner nodes therefore lie exactly on the
+  FS profile; the tip land is the arc r = r_a1;
+- the tooth space at the root, ``space`` elements across, which exists in the rim only.
+  There is no root fillet.
+
+The half teeth on the symmetry lines are tooth 0 (side + only) and tooth z_f/4 (side −).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .._geometry import geometry
+from .._profiles import fs_half_angle
+from ._element import GAUSS_POINTS, batched_jacobian_det, shape
+
+
+class Resolution(NamedTuple):
+    """Named mesh resolution parameters (element counts)."""
+
+    rim: int = 4  # element layers through the rim (even: r_m is a node line)
+    height: int = 4  # element layers along the tooth height r_f1 → r_a1
+    tooth: int = 2  # elements across a half tooth (axis → flank)
+    space: int = 2  # elements across the tooth space at the root circle
+
+
+LEVELS = {
+    "coarse": Resolution(rim=2, height=2, tooth=1, space=1),
+    "default": Resolution(rim=4, height=4, tooth=2, space=2),
+    "fine": Resolution(rim=8, height=8, tooth=4, space=4),
+}
+"""The three refinement levels of the convergence study; ``default`` meets the speed target."""
+
+
+class Mesh(NamedTuple):
+    """A quarter-ring mesh with its boundary sets (node ids index ``nodes``)."""
+
+    nodes: np.ndarray  # (N, 2) undeformed coordinates in S_w, mm
+    elements: np.ndarray  # (E, 8) node ids, CPS8 order
+    tooth_of: np.ndarray  # (E,) tooth index of the element, −1 for the rim
+    inner: np.ndarray  # node ids on r = r_in (the wave-generator contact), by angle
+    sym_x: np.ndarray  # node ids on Θ = 0 (x = 0, u_x = 0)
+    sym_y: np.ndarray  # node ids on Θ = π/2 (y = 0, u_y = 0)
+    phi: np.ndarray  # (T,) tooth axis angles φ_k, rad, T = z_f/4 + 1
+    neutral: np.ndarray  # node ids on r = r_m by angle (2·n + 1: corner, mid, corner, ...)
+    axis: np.ndarray  # (T,) positions in ``neutral`` of the tooth-axis nodes at r_m
+    tip: np.ndarray  # (T, 2) tip-corner node ids [side −, side +]; −1 if not modelled
+    flank: np.ndarray  # (T, 2, height, 3) flank edges [side −, side +], root → tip; −1 if absent
+    resolution: Resolution
+    teeth: bool  # False for the plain ring (rim only)
+
+    def stats(self) -> dict:
+        """Counts for reports: nodes, elements, dofs, teeth and the resolution."""
+        return {
+            "nodes": int(len(self.nodes)),
+            "elements": int(len(self.elements)),
+            "rim_elements": int(np.sum(self.tooth_of < 0)),
+            "dofs": int(2 * len(self.nodes)),
+            "teeth": int(len(self.phi)) if self.teeth else 0,
+            "resolution": self.resolution._asdict(),
+        }
+
+
+def _polar(r, a):
+    return np.stack([r * np.sin(a), r * np.cos(a)], axis=-1)
+
+
+class _NodeTable:
+    """Merges coincident points (to 1e-9 mm) into unique node ids."""
+
+    def __init__(self):
+        self.ids: dict[tuple[int, int], int] = {}
+        self.points: list[np.ndarray] = []
+
+    def add(self, pts: np.ndarray) -> np.ndarray:
+        flat = pts.reshape(-1, 2)
+        out = np.empty(len(flat), int)
+        for i, p in enumerate(flat):
+            key = (round(p[0] * 1e9), round(p[1] * 1e9))
+            if key not in self.ids:
+                self.ids[key] = len(self.points)
+                self.points.append(p)
+            out[i] = self.ids[key]
+        return out.reshape(pts.shape[:-1])
+
+
+def _block_elements(ids: np.ndarray) -> np.ndarray:
+    """CPS8 connectivity of a (2n+1, 2m+1) node grid indexed [ξ (angle), η (radius)]."""
+    n, m = (ids.shape[0] - 1) // 2, (ids.shape[1] - 1) // 2
+    out = []
+    for j in range(m):
+        for i in range(n):
+            a, b = 2 * i, 2 * j
+            out.append(
+                [ids[a, b], ids[a + 2, b], ids[a + 2, b + 2], ids[a, b + 2],
+                 ids[a + 1, b], ids[a + 2, b + 1], ids[a + 1, b + 2], ids[a, b + 1]]
+            )
+    return np.array(out, int).reshape(-1, 8)
+
+
+def validate_inputs(design, resolution: Resolution) -> None:
+    """Raise ``ValueError`` for a design or resolution the FEM model cannot mesh."""
+    if design.z_flex % 4:
+        raise ValueError(
+            f"z_flex={design.z_flex} is invalid for the FEM quarter model: allowed is a "
+            "multiple of 4 (half teeth on both symmetry lines)"
+        )
+    for name, value in resolution._asdict().items():
+        if not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"resolution.{name}={value!r} is invalid: allowed is an integer >= 1")
+    if resolution.rim % 2:
+        raise ValueError(
+            f"resolution.rim={resolution.rim} is invalid: allowed is an even integer >= 2 "
+            "(the neutral radius r_m must be a node line)"
+        )
+    if np.ndim(design.module) != 0:
+        raise ValueError("design is batched: the FEM model takes one concrete design")
+
+
+def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: bool = True) -> Mesh:
+    """Mesh the quarter FS ring of ``design`` (concrete, unbatched) at ``resolution``.
+
+    ``teeth=False`` meshes the plain rim r_in…r_f1 (same angular grid), for ring checks.
+    Raises ``ValueError`` for invalid input and for any element with a non-positive
+    Jacobian at a Gauss point (naming the element and where it is).
+    """
+    validate_inputs(design, resolution)
+    g = geometry(design, np)
+    g = type(g)(*(float(x) for x in g))
+    alpha = float(design.pressure_angle)
+    zf = design.z_flex
+    pitch = 2 * math.pi / zf
+    n_teeth = zf // 4 + 1
+    phi = pitch * np.arange(n_teeth)
+    res = resolution
+
+    def delta(r):
+        return np.asarray(fs_half_angle(g, alpha, np.asarray(r, float), xp=np))
+
+    d_root = float(delta(g.rf1))
+    if not 0 < d_root < pitch / 2:
+        raise ValueError(
+            f"the FS tooth half-angle at the root circle is {math.degrees(d_root):.4f} deg: the "
+            f"FEM mesh needs 0 < it < half a pitch ({math.degrees(pitch / 2):.4f} deg)"
+        )
+    if not float(delta(g.ra1)) > 0:
+        raise ValueError("the FS tooth is pointed (tip half-angle <= 0): it cannot be meshed")
+
+    # Angular stations (double resolution: corners and midsides) of the rim.
+    f_tooth = np.linspace(0.0, 1.0, 2 * res.tooth + 1)
+    f_space = np.linspace(0.0, 1.0, 2 * res.space + 1)
+    angles = [np.zeros(1)]
+    for k in range(n_teeth - 1):
+        lo, hi = phi[k] + d_root, phi[k + 1] - d_root
+        angles += [phi[k] + d_root * f_tooth[1:], lo + (hi - lo) * f_space[1:], phi[k + 1] - d_root * f_tooth[::-1][1:]]
+    angles = np.concatenate(angles)
+    angles[-1] = math.pi / 2
+
+    table = _NodeTable()
+    radii = np.linspace(g.rin, g.rf1, 2 * res.rim + 1)
+    rim_ids = table.add(_polar(radii[None, :], angles[:, None]))
+    elements = [_block_elements(rim_ids)]
+    tooth_of = [np.full(len(elements[0]), -1)]
+
+    tip = np.full((n_teeth, 2), -1)
+    flank = np.full((n_teeth, 2, res.height, 3), -1)
+    if teeth:
+        r_tooth = np.linspace(g.rf1, g.ra1, 2 * res.height + 1)
+        d = delta(r_tooth)
+        for k in range(n_teeth):
+            for col, side in ((0, -1.0), (1, 1.0)):
+                if (k == 0 and side < 0) or (k == n_teeth - 1 and side > 0):
+                    continue
+                frac = f_tooth if side > 0 else f_tooth[::-1]  # ξ runs toward increasing angle
+                a = phi[k] + side * frac[:, None] * d[None, :]
+                ids = table.add(_polar(r_tooth[None, :], a))  # root row = the rim's nodes
+                block = _block_elements(ids)
+                elements.append(block)
+                tooth_of.append(np.full(len(block), k))
+                edge = ids[-1] if side > 0 else ids[0]  # the flank column
+                tip[k, col] = edge[-1]
+                flank[k, col] = np.stack([edge[0:-1:2], edge[1::2], edge[2::2]], axis=-1)
+
+    # Keep only element nodes (the grids' cell centres are not CPS8 nodes), renumbered.
+    elements = np.concatenate(elements)
+    used = np.unique(elements)
+    new = np.full(len(table.points), -1)
+    new[used] = np.arange(len(used))
+    nodes = np.array(table.points)[used]
+    tooth_of = np.concatenate(tooth_of)
+    elements = new[elements]
+    check_jacobians(nodes, elements, tooth_of)
+
+    def renumber(ids):
+        return np.where(ids >= 0, new[np.maximum(ids, 0)], -1)
+
+    return Mesh(
+        nodes=nodes,
+        elements=elements,
+        tooth_of=tooth_of,
+        inner=renumber(rim_ids[:, 0]),
+        sym_x=np.flatnonzero(np.abs(nodes[:, 0]) < 1e-9),
+        sym_y=np.flatnonzero(np.abs(nodes[:, 1]) < 1e-9),
+        phi=phi,
+        neutral=renumber(rim_ids[:, res.rim]),
+        axis=np.searchsorted(angles, phi - 1e-12),
+        tip=renumber(tip),
+        flank=renumber(flank),
+        resolution=res,
+        teeth=teeth,
+    )
+
+
+def check_jacobians(nodes, elements, tooth_of=None) -> np.ndarray:
+    """det(dx/dξ) at the 3×3 Gauss points of every element, (E, 9) mm².
+
+    Raises ``ValueError`` naming the first element with a non-positive value, its block
+    (rim or tooth k), the Gauss point and its position (x, y, r, Θ).
+    """
+    X = np.asarray(nodes)[np.asarray(elements)]
+    det = np.asarray(batched_jacobian_det(X))
+    bad = np.argwhere(~(det > 0))
+    if len(bad):
+        e, q = bad[0]
+        xi, eta = GAUSS_POINTS[q]
+        x, y = np.asarray(shape(xi, eta)) @ X[e]
+        block = "rim" if tooth_of is None or tooth_of[e] < 0 else f"tooth {int(tooth_of[e])}"
+        raise ValueError(
+            f"element {int(e)} ({block}) has a non-positive Jacobian det J = {det[e, q]:.3e} mm^2 "
+            f"at Gauss point (xi, eta) = ({xi:+.3f}, {eta:+.3f}), located at x = {x:.5f} mm, "
+            f"y = {y:.5f} mm (r = {math.hypot(x, y):.5f} mm, Theta = {math.degrees(math.atan2(x, y)):.4f} deg); "
+            f"{len(bad)} Gauss points fail in total: allowed is det J > 0 (check the node order "
+            "and the resolution)"
+        )
+    return det

@@ -1,0 +1,195 @@
+"""Text tables, figures and the JSON payload of the FEM model and the validation study."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._cli_common import json_list
+from .._io import design_to_dict
+from ._compare import OWN_FEM_METRIC, SPLIT_DEG, UM, linear_vs_nonlinear, method_errors
+
+ARRAY_KEYS = (
+    ("phi_rad", "phi"), ("j_plus_mm", "j_plus"), ("j_minus_mm", "j_minus"),
+    ("j_plus_min_mm", "j_plus_min"), ("j_minus_min_mm", "j_minus_min"), ("w_mm", "w"),
+    ("v_mm", "v"), ("theta_v_rad", "theta_v"), ("phi1_rad", "phi1"), ("mu_rad", "mu"), ("rho_mm", "rho"),
+)
+"""(JSON key, ToothResults field) of the per-tooth arrays (null where not engaged)."""
+
+
+def arrays(res) -> dict:
+    return {key: json_list(getattr(res, field)) for key, field in ARRAY_KEYS}
+
+
+def _stress(s) -> dict:
+    return {"max_mpa": s.max, "theta_rad": s.at_theta, "r_mm": s.at_radius}
+
+
+def _history(sol) -> list:
+    return [s._asdict() for s in sol.history]
+
+
+def fem_payload(design, mesh, solutions: dict, results: dict, stress: dict, timings: dict) -> dict:
+    """JSON of the FEM part: per-tooth arrays per solve, mesh, residuals, stress, timings."""
+    return {
+        "design": design_to_dict(design),
+        "mesh": mesh.stats(),
+        "fem": {k: arrays(r) for k, r in results.items()},
+        "solver": {
+            k: {"relative_residual": s.history[-1].residual, "history": _history(s), "timings_s": s.timings}
+            for k, s in solutions.items()
+        },
+        "rim_von_mises": {k: _stress(s) for k, s in stress.items()},
+        "timings_s": timings,
+    }
+
+
+def study_payload(study, deviation, verdicts) -> dict:
+    """JSON of ``swgjax validate``: the FEM part plus every method, the table and verdicts."""
+    out = fem_payload(
+        study.design, study.mesh, {"linear": study.linear, "nonlinear": study.nonlinear},
+        study.fem, study.stress, study.timings,
+    )
+    out["methods"] = {n: arrays(r) for n, r in study.methods.items()}
+    out["deviation"] = deviation
+    out["clearance_error_mm"] = {n: e._asdict() for n, e in method_errors(study).items()}
+    out["linear_vs_nonlinear_mm"] = linear_vs_nonlinear(study)
+    out["verdicts"] = verdicts
+    return out
+
+
+def _um(x) -> str:
+    return f"{x * UM:9.3f}" if np.isfinite(x) else f"{'-':>9}"
+
+
+def format_teeth(res) -> str:
+    """Per-tooth FEM table (µm, 1e-4 rad)."""
+    lines = [
+        f"{'phi[deg]':>9} {'j+tip':>9} {'j-tip':>9} {'j+min':>9} {'j-min':>9} {'w[um]':>9} {'v[um]':>9} "
+        f"{'th_v[1e-4]':>10} {'mu[1e-4]':>9}"
+    ]
+    for k, p in enumerate(res.phi):
+        lines.append(
+            f"{math.degrees(p):9.3f} {_um(res.j_plus[k])} {_um(res.j_minus[k])} {_um(res.j_plus_min[k])} "
+            f"{_um(res.j_minus_min[k])} {_um(res.w[k])} {_um(res.v[k])} {res.theta_v[k] * 1e4:10.4f} "
+            f"{res.mu[k] * 1e4:9.4f}"
+        )
+    return "\n".join(lines)
+
+
+def format_solver(name, sol) -> str:
+    t = sol.timings
+    return (
+        f"{name}: relative residual {sol.history[-1].residual:.2e} after {len(sol.history)} iterates; "
+        f"assembly {t['assembly']:.2f} s, solve {t['solve']:.2f} s, total {t['total']:.2f} s"
+    )
+
+
+def format_deviation(rows, title) -> str:
+    lines = [title, f"{'quantity':<9} {'method':<13} {'theory range':>26} {'FEM range':>26} {'max dev':>11} {'at phi':>8}"]
+    for r in rows:
+        fmt = "{:.3f}" if r["unit"] == "um" else "{:.4e}"
+        rng = lambda a: f"{fmt.format(a[0])} .. {fmt.format(a[1])}"  # noqa: E731
+        lines.append(
+            f"{r['quantity'] + ' [' + r['unit'] + ']':<9} {r['method']:<13} {rng(r['theory_range']):>26} "
+            f"{rng(r['fem_range']):>26} {fmt.format(r['max_deviation']):>11} {r['phi_deg']:7.2f}d"
+        )
+    return "\n".join(lines)
+
+
+def format_errors(study) -> str:
+    lines = [
+        "clearance error |j_method - j_FEM| (nonlinear FEM), um; own metric / min metric for all:",
+        f"{'method':<13} {'FEM metric':>10} {'max':>8} {'rms':>8} {'at phi':>8} "
+        f"{'<=' + str(int(SPLIT_DEG)) + 'deg':>8} {'>' + str(int(SPLIT_DEG)) + 'deg':>8} | {'min max':>8} {'min rms':>8}",
+    ]
+    lfl = method_errors(study, like_for_like=True)
+    for n, e in method_errors(study).items():
+        lines.append(
+            f"{n:<13} {OWN_FEM_METRIC[n]:>10} {e.max * UM:8.3f} {e.rms * UM:8.3f} {math.degrees(e.phi_at_max):7.2f}d "
+            f"{e.max_low * UM:8.3f} {e.max_high * UM:8.3f} | {lfl[n].max * UM:8.3f} {lfl[n].rms * UM:8.3f}"
+        )
+    return "\n".join(lines)
+
+
+def format_linear_vs_nonlinear(study) -> str:
+    d = linear_vs_nonlinear(study)
+    parts = []
+    for key, v in d.items():
+        val = f"{v['signed'] * UM:+.4f} um" if key in ("j_tip", "j_min", "w", "v", "rho") else f"{v['signed']:+.3e} rad"
+        parts.append(f"{key} {val} at {v['phi_deg']:.1f} deg")
+    return "nonlinear - linear FEM, largest difference: " + "; ".join(parts)
+
+
+def format_verdicts(verdicts) -> str:
+    return "\n".join(f"[{'HELD' if v['held'] else 'NOT HELD'}] {v['claim']}: {v['text']}" for v in verdicts)
+
+
+def plot_study(study, directory) -> list[str]:
+    """Write the three figures into ``directory``; returns their paths."""
+    import os
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(directory, exist_ok=True)
+    fem, lin = study.fem["nonlinear"], study.fem["linear"]
+    deg = np.degrees(fem.phi)
+    paths = []
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharey=True)
+    for ax, jp, label in ((axes[0], "j_plus", "$j_+$"), (axes[1], "j_minus", "$j_-$")):
+        for n, r in study.methods.items():
+            ax.plot(deg, getattr(r, jp) * UM, "o-", ms=3, lw=1, label=n)
+        ax.plot(deg, getattr(fem, jp) * UM, "k-", lw=2, label="FEM nonlinear, tip")
+        ax.plot(deg, getattr(fem, jp + "_min") * UM, "k--", lw=1.5, label="FEM nonlinear, min")
+        ax.plot(deg, getattr(lin, jp) * UM, "k:", lw=1.5, label="FEM linear, tip")
+        ax.axhline(0, color="gray", lw=0.6)
+        ax.set(xlabel="φ [deg]", title=label)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("clearance [µm]")
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(os.path.join(directory, "fem_backlash.png"))
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharey=True)
+    for n, r in study.methods.items():
+        suffix = "" if OWN_FEM_METRIC[n] == "tip" else "_min"
+        for ax, jp in ((axes[0], "j_plus"), (axes[1], "j_minus")):
+            ax.plot(deg, (getattr(r, jp) - getattr(fem, jp + suffix)) * UM, "o-", ms=3, label=f"{n} vs FEM {OWN_FEM_METRIC[n]}")
+    for ax, t in zip(axes, ("$j_+$ error", "$j_-$ error")):
+        ax.axhline(0, color="gray", lw=0.6)
+        ax.set(xlabel="φ [deg]", title=t)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("$j_{method} - j_{FEM}$ [µm]")
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(os.path.join(directory, "fem_backlash_error.png"))
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(2, 4, figsize=(15, 6.5), sharex=True)
+    panels = (("w", UM, "w [µm]"), ("v", UM, "v [µm]"), ("theta_v", 1.0, "θ_v [rad]"), ("phi1", 1.0, "φ_1 [rad]"))
+    for col, (field, scale, label) in enumerate(panels):
+        for n in ("displacement", "arclength", "shen"):
+            t = getattr(study.methods[n], field)
+            f = getattr(fem, field)
+            base = fem.phi if field == "phi1" else 0.0  # φ_1 shown as φ_1 − φ
+            axes[0, col].plot(deg, (t - base) * scale, "-", label=n)
+            axes[1, col].plot(deg, (t - f) * scale, "o-", ms=3, label=n)
+        axes[0, col].plot(deg, (getattr(fem, field) - (fem.phi if field == "phi1" else 0.0)) * scale, "k.", label="FEM")
+        axes[0, col].set_title(label if field != "phi1" else "φ_1 − φ [rad]")
+        axes[1, col].set(xlabel="φ [deg]", title="theory − FEM")
+        for ax in axes[:, col]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(os.path.join(directory, "fem_fields.png"))
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    return paths
