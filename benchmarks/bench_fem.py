@@ -1,0 +1,132 @@
+"""FEM benchmark: speed at the default level, 3-level mesh convergence, linear vs nonlinear,
+and the plain-ring trend. Run: ``python benchmarks/bench_fem.py`` (prints tables).
+
+Timings include assembly; the first call (JIT compilation of the element kernels for the
+mesh's shape) is reported separately from the steady state (best of 3). The baseline is
+scikit-fem's numpy assembly of the same linear stiffness matrix (ElementQuadS2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+import swgjax
+from swgjax.fem import LEVELS, Material, Resolution, build_mesh, solve_linear, solve_nonlinear, tooth_results
+from swgjax.fem._assembly import assemble, assembler, element_state
+from swgjax.fem._element import shape
+
+UM = 1e3
+
+
+def timed(f, repeat=3):
+    t = time.perf_counter()
+    out = f()
+    first = time.perf_counter() - t
+    steady = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        f()
+        steady.append(time.perf_counter() - t)
+    return out, first, min(steady)
+
+
+def skfem_stiffness(mesh, material):
+    from skfem import Basis, ElementQuadS2, ElementVector, MeshQuad2, asm
+    from skfem.models.elasticity import lame_parameters, linear_elasticity
+
+    X = mesh.nodes[mesh.elements]
+    centre = np.einsum("a,eai->ei", np.asarray(shape(0.0, 0.0)), X)
+    t = np.concatenate([mesh.elements.T, len(mesh.nodes) + np.arange(len(X))[None]], axis=0)
+    basis = Basis(MeshQuad2(np.concatenate([mesh.nodes, centre]).T, t), ElementVector(ElementQuadS2()), intorder=5)
+    lam, mu = lame_parameters(material.E, material.nu)
+    return asm(linear_elasticity(2 * lam * mu / (lam + 2 * mu), mu), basis)
+
+
+def speed(design):
+    mesh = build_mesh(design, LEVELS["default"])
+    mat = Material()
+    print(f"== speed, default level: {mesh.stats()['elements']} elements, {mesh.stats()['dofs']} dofs (2 cores)")
+    asm = assembler(mesh)
+
+    def ours():
+        return assemble(asm, *element_state(asm, np.zeros_like(mesh.nodes), mat, False))
+
+    _, a_first, a_steady = timed(ours)
+    _, s_first, s_steady = timed(lambda: skfem_stiffness(mesh, mat), repeat=2)
+    print(f"{'task':<34} {'first call [s]':>15} {'steady [s]':>11}")
+    print(f"{'assembly K (JAX vmap + scipy)':<34} {a_first:15.3f} {a_steady:11.3f}")
+    print(f"{'assembly K (scikit-fem baseline)':<34} {s_first:15.3f} {s_steady:11.3f}")
+    lin, l_first, l_steady = timed(lambda: solve_linear(mesh, design, mat))
+    nl, n_first, n_steady = timed(lambda: solve_nonlinear(mesh, design, mat))
+    print(f"{'linear solve incl. assembly':<34} {l_first:15.3f} {l_steady:11.3f}   (target <= 10 s)")
+    print(f"{'nonlinear solve incl. assembly':<34} {n_first:15.3f} {n_steady:11.3f}   (target <= 60 s)")
+    print(f"assembly speed-up vs scikit-fem (steady): {s_steady / a_steady:.1f}x; "
+          f"Newton iterates: {len(nl.history)}, final relative residual {nl.history[-1].residual:.2e}")
+    return mesh, lin, nl
+
+
+def convergence(design):
+    print("\n== mesh convergence (seed design); max |level - fine| over teeth and both flanks")
+    res = {}
+    for level in ("coarse", "default", "fine"):
+        mesh = build_mesh(design, LEVELS[level])
+        res[level] = {
+            kind: tooth_results(mesh, design, solve(mesh, design).u)
+            for kind, solve in (("linear", solve_linear), ("nonlinear", solve_nonlinear))
+        }
+        res[level]["stats"] = mesh.stats()
+    print(f"{'level':<8} {'resolution':<30} {'dofs':>6} {'solve':<9} {'tip [um]':>9} {'min [um]':>9} "
+          f"{'w [um]':>8} {'v [um]':>8} {'mu [rad]':>9}")
+    for level in ("coarse", "default", "fine"):
+        r = res[level]["stats"]["resolution"]
+        label = f"rim={r['rim']} h={r['height']} t={r['tooth']} s={r['space']}"
+        for kind in ("linear", "nonlinear"):
+            a, f = res[level][kind], res["fine"][kind]
+            tip = np.nanmax(np.abs(np.r_[a.j_plus - f.j_plus, a.j_minus - f.j_minus]))
+            mn = np.nanmax(np.abs(np.r_[a.j_plus_min - f.j_plus_min, a.j_minus_min - f.j_minus_min]))
+            print(f"{level:<8} {label:<30} {res[level]['stats']['dofs']:6d} {kind:<9} {tip * UM:9.4f} {mn * UM:9.4f} "
+                  f"{np.abs(a.w - f.w).max() * UM:8.4f} {np.abs(a.v - f.v).max() * UM:8.4f} {np.abs(a.mu - f.mu).max():9.2e}")
+
+
+def linear_vs_nonlinear(mesh, lin, nl, design):
+    a, b = tooth_results(mesh, design, lin.u), tooth_results(mesh, design, nl.u)
+    print("\n== nonlinear - linear FEM (default level), largest |difference| and where")
+    for name, x, y, scale, unit in (
+        ("j+ tip", a.j_plus, b.j_plus, UM, "um"), ("j- tip", a.j_minus, b.j_minus, UM, "um"),
+        ("j+ min", a.j_plus_min, b.j_plus_min, UM, "um"), ("j- min", a.j_minus_min, b.j_minus_min, UM, "um"),
+        ("w", a.w, b.w, UM, "um"), ("v", a.v, b.v, UM, "um"), ("rho", a.rho, b.rho, UM, "um"),
+        ("theta_v", a.theta_v, b.theta_v, 1, "rad"), ("mu", a.mu, b.mu, 1, "rad"),
+    ):
+        d = np.where(np.isfinite(y - x), y - x, 0.0)
+        k = int(np.argmax(np.abs(d)))
+        print(f"{name:<8} {d[k] * scale:+12.4e} {unit:<3} at phi = {np.degrees(a.phi[k]):6.2f} deg")
+    print(f"check v^2/(2 rho) at that v: rho_lin - (r_m + w_lin) = {(a.rho - float(swgjax.geometry(design).rm) - a.w).max() * UM:.4f} um")
+
+
+def plain_ring(design):
+    print("\n== plain ring (no teeth, cosine WG): v_FEM vs inextensible -(w0/2) sin 2phi")
+    print(f"{'s_r [mm]':>8} {'s_r/r_m':>8} {'max|dv|/(w0/2)':>15}")
+    w0 = float(swgjax.geometry(design).w0)
+    for s_r in (0.6, 0.3, 0.15, 0.075):
+        d = dataclasses.replace(design, wave_generator="cosine", rim_thickness=s_r)
+        mesh = build_mesh(d, Resolution(rim=2, height=1, tooth=2, space=2), teeth=False)
+        u = solve_linear(mesh, d).u
+        ids = mesh.neutral[mesh.axis]
+        v = np.sum(u[ids] * np.stack([np.cos(mesh.phi), -np.sin(mesh.phi)], -1), -1)
+        err = np.abs(v + (w0 / 2) * np.sin(2 * mesh.phi)).max() / (w0 / 2)
+        print(f"{s_r:8.3f} {s_r / float(swgjax.geometry(d).rm):8.4f} {err:15.4e}")
+
+
+def main():
+    design = swgjax.seed_design()
+    mesh, lin, nl = speed(design)
+    convergence(design)
+    linear_vs_nonlinear(mesh, lin, nl, design)
+    plain_ring(design)
+
+
+if __name__ == "__main__":
+    main()
