@@ -1,0 +1,125 @@
+"""Chunked, sharded evaluation of a per-row function over a batch (bounded memory).
+
+The batch axis is split into chunks of a fixed size, so the function is compiled once per
+chunk shape whatever the batch size. Each chunk is laid out over all devices with a
+:class:`jax.sharding.NamedSharding` on a 1-D mesh axis ``"batch"``, and
+:func:`jax.shard_map` runs the rows of each device's shard through ``jax.lax.map``: on
+one CPU this is a plain loop, on several devices (forced host devices, GPUs, or a
+multi-host cluster where every process runs this same code on the same host data) the
+shards run in parallel. One chunk is computed while the previous one is copied back, so
+at most two chunks of inputs and outputs live on the devices at a time.
+
+Rows go through ``lax.map`` (a compiled loop) rather than ``vmap``: it is exact against
+one-by-one evaluation and faster on CPU (a small per-design working set), whereas
+``jit(vmap)`` over designs was measured to change the ``min`` metric by up to 59 µm
+(see docs/sweep.md).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable, Mapping
+
+import jax
+import numpy as np
+from jax.experimental import multihost_utils
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+from tqdm.auto import tqdm
+
+BATCH_AXIS = "batch"
+
+
+def batch_sharding(devices=None) -> NamedSharding:
+    """Sharding of the leading (batch) axis over ``devices`` (default: all, global)."""
+    devices = jax.devices() if devices is None else list(devices)
+    if not devices:
+        raise ValueError("devices=[] is invalid: allowed is a non-empty list of JAX devices")
+    return NamedSharding(Mesh(np.asarray(devices), (BATCH_AXIS,)), PartitionSpec(BATCH_AXIS))
+
+
+@functools.lru_cache(maxsize=64)
+def compiled(row_fn: Callable, sharding: NamedSharding):
+    """``row_fn`` mapped over the batch axis, each device looping over its shard (cached)."""
+    spec = sharding.spec
+    # check_vma=False: the pipeline's custom_root tangent solve mixes device-varying and
+    # replicated values, which the per-device loop never needs to track.
+    local = jax.shard_map(
+        lambda rows: jax.lax.map(row_fn, rows), mesh=sharding.mesh, in_specs=spec, out_specs=spec, check_vma=False
+    )
+    return jax.jit(local, in_shardings=sharding, out_shardings=sharding)
+
+
+def chunk_rows(n: int, chunk_size, n_devices: int) -> int:
+    """Rows per chunk: ``min(chunk_size, n)`` rounded up to a multiple of the device count."""
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ValueError(f"chunk_size={chunk_size!r} is invalid: allowed is an integer >= 1")
+    rows = min(int(chunk_size), max(n, 1))
+    return n_devices * math.ceil(rows / n_devices)
+
+
+def to_device(host: np.ndarray, sharding: NamedSharding) -> jax.Array:
+    """A global array sharded by ``sharding``; each process supplies its addressable shards."""
+    return jax.make_array_from_callback(host.shape, sharding, lambda index: host[index])
+
+
+def to_host(x: jax.Array) -> np.ndarray:
+    """The full value of a (possibly multi-process) global array, on every process."""
+    if x.is_fully_addressable:
+        return np.asarray(x)
+    return np.asarray(multihost_utils.process_allgather(x, tiled=True))
+
+
+def batch_map(
+    row_fn: Callable,
+    inputs: Mapping[str, np.ndarray],
+    *,
+    chunk_size: int = 4096,
+    devices=None,
+    progress: bool = False,
+    desc: str = "chunks",
+) -> dict[str, np.ndarray]:
+    """``row_fn`` over the leading axis of ``inputs``, chunk by chunk.
+
+    Args:
+        row_fn: a pure function of one row ``{name: array}`` returning ``{name: array}``;
+            it must be hashable and stable between calls for the compile cache to hit.
+        inputs: arrays with a common leading (batch) length n ≥ 1.
+        chunk_size: rows per compiled call (rounded up to a multiple of the device count).
+            The last chunk is padded with copies of row 0, whose results are dropped.
+        devices: JAX devices to shard over (default: all).
+        progress: show a tqdm progress bar over chunks.
+
+    Returns:
+        ``{name: numpy array}`` with leading length n.
+    """
+    inputs = {k: np.asarray(v) for k, v in inputs.items()}
+    n = len(next(iter(inputs.values())))
+    sharding = batch_sharding(devices)
+    rows = chunk_rows(n, chunk_size, sharding.mesh.size)
+    fn = compiled(row_fn, sharding)
+    starts = range(0, n, rows)
+    out: dict[str, np.ndarray] = {}
+
+    def launch(start):
+        index = np.arange(start, start + rows)
+        index[index >= n] = 0  # padding rows repeat row 0
+        return fn({k: to_device(v[index], sharding) for k, v in inputs.items()})
+
+    def collect(start, result):
+        stop = min(start + rows, n)
+        for k, x in result.items():
+            x = to_host(x)
+            if k not in out:
+                out[k] = np.empty((n,) + x.shape[1:], x.dtype)
+            out[k][start:stop] = x[: stop - start]
+
+    pending = None
+    for start in tqdm(starts, desc=desc, unit="chunk", disable=not progress):
+        result = launch(start)  # dispatched asynchronously
+        if pending is not None:
+            collect(*pending)
+        pending = (start, result)
+    if pending is not None:
+        collect(*pending)
+    return out
