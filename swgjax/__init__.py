@@ -37,5 +37,11 @@ from ._wave_generator import WAVE_GENERATOR_KINDS as WAVE_GENERATOR_KINDS
 from ._wave_generator import Displacement as Displacement
 from ._wave_generator import displacement as displacement
 from . import fem as fem
+from ._sweep import SweepResult as SweepResult
+from ._sweep import ToleranceResult as ToleranceResult
+from ._sweep import Tolerances as Tolerances
+from ._sweep import sample as sample
+from ._sweep import sweep as sweep
+from ._sweep import tolerance_study as tolerance_study
 
 __version__ = "0.1.0"
