@@ -9,12 +9,28 @@ scikit-fem's numpy assembly of the same linear stiffness matrix (ElementQuadS2).
 from __future__ import annotations
 
 import dataclasses
+import shutil
+import subprocess
+import tempfile
 import time
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 import swgjax
-from swgjax.fem import LEVELS, Material, Resolution, build_mesh, solve_linear, solve_nonlinear, tooth_results
+from swgjax.fem import (
+    LEVELS,
+    Material,
+    Resolution,
+    build_mesh,
+    neutral_results,
+    read_ccx_displacements,
+    solve_linear,
+    solve_nonlinear,
+    tooth_results,
+    write_inp,
+)
 from swgjax.fem._assembly import assemble, assembler, element_state
 from swgjax.fem._element import shape
 
@@ -120,12 +136,67 @@ def plain_ring(design):
         print(f"{s_r:8.3f} {s_r / float(swgjax.geometry(d).rm):8.4f} {err:15.4e}")
 
 
+def v_sources(design):
+    """Where v_FEM − v comes from: teeth (linear FEM) and geometric nonlinearity (plain ring)."""
+    print("\n== v_FEM - v_theory at r_m (four-roller seed, default level): teeth vs nonlinearity")
+    print(f"{'model':<22} {'min(|v_FEM|-|v|) [um]':>22} {'max(|v_FEM|-|v|) [um]':>22} {'max|w_FEM-w| [um]':>18}")
+    for teeth in (False, True):
+        mesh = build_mesh(design, LEVELS["default"], teeth=teeth)
+        d = swgjax.displacement(design, mesh.phi)
+        for kind, solve in (("linear", solve_linear), ("nonlinear", solve_nonlinear)):
+            w, v, *_ = neutral_results(mesh, solve(mesh, design).u)
+            ex = np.abs(v) - np.abs(np.asarray(d.v))
+            label = f"{'toothed' if teeth else 'plain ring'}, {kind}"
+            print(f"{label:<22} {ex.min() * UM:22.4f} {ex.max() * UM:22.4f} {np.abs(w - np.asarray(d.w)).max() * UM:18.4f}")
+
+
+def mu_sources(mesh, nl, design):
+    """mu = arctan(w'/rho) differentiates by the material angle; the polar tilt needs dφ_1."""
+    r = tooth_results(mesh, design, nl.u)
+    rm = float(swgjax.geometry(design).rm)
+    b = swgjax.backlash(design, r.phi, method="displacement")
+
+    def phi1(p):
+        d = swgjax.displacement(design, p)
+        return p + jnp.arcsin(d.v / (rm + d.w))
+
+    dphi1 = np.asarray(jax.vmap(jax.grad(phi1))(jnp.asarray(r.phi)))
+    d = swgjax.displacement(design, r.phi)
+    polar = np.arctan(np.asarray(d.dw) / ((rm + np.asarray(d.w)) * dphi1))
+    print("\n== mu: theory vs nonlinear FEM (default level)")
+    print(f"max |arctan(w'/rho) - mu_FEM|              = {np.abs(np.asarray(b.mu) - r.mu).max():.3e} rad")
+    print(f"max |arctan(w'/(rho dphi1/dphi)) - mu_FEM| = {np.abs(polar - r.mu).max():.3e} rad")
+
+
+def calculix(design):
+    """The exported deck in CalculiX (if ``ccx`` is on PATH) against this model."""
+    ccx = shutil.which("ccx")
+    print("\n== CalculiX cross-check of the .inp export (coarse level)")
+    if ccx is None:
+        print("ccx not found on PATH: skipped")
+        return
+    mesh = build_mesh(design, LEVELS["coarse"])
+    for nlgeom, solve in ((False, solve_linear), (True, solve_nonlinear)):
+        with tempfile.TemporaryDirectory() as tmp:
+            write_inp(f"{tmp}/ring.inp", mesh, design, nlgeom=nlgeom)
+            t = time.perf_counter()
+            subprocess.run([ccx, "-i", "ring"], cwd=tmp, check=True, capture_output=True)
+            t = time.perf_counter() - t
+            ref = read_ccx_displacements(f"{tmp}/ring.dat", mesh)
+        u = solve(mesh, design).u
+        print(f"{'NLGEOM' if nlgeom else 'linear':<7}: max|u - u_ccx| = {np.abs(u - ref).max() * UM:.4f} um "
+              f"(max|u| {np.abs(ref).max():.4f} mm; ccx {t:.2f} s)")
+
+
 def main():
     design = swgjax.seed_design()
     mesh, lin, nl = speed(design)
     convergence(design)
     linear_vs_nonlinear(mesh, lin, nl, design)
     plain_ring(design)
+    v_sources(design)
+    mu_sources(mesh, nl, design)
+    calculix(design)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from ._compare import method_errors as method_errors
 from ._compare import run_study as run_study
 from ._compare import verdicts as verdicts
 from ._inp import inp_text as inp_text
+from ._inp import read_ccx_displacements as read_ccx_displacements
 from ._inp import write_inp as write_inp
 from ._mesh import LEVELS as LEVELS
 from ._mesh import Mesh as Mesh

@@ -179,6 +179,8 @@ def verdicts(study: Study) -> list[dict]:
     lfl = method_errors(study, like_for_like=True)
     best = min(own, key=lambda n: own[n].rms)
     best_lfl = min(lfl, key=lambda n: lfl[n].rms)
+    lin = method_errors(study, reference="linear")
+    best_lin = min(lin, key=lambda n: lin[n].rms)
     ranking = ", ".join(f"{n} {own[n].rms * UM:.3f}" for n in sorted(own, key=lambda n: own[n].rms))
     out = [
         {
@@ -188,7 +190,8 @@ def verdicts(study: Study) -> list[dict]:
                 f"closest is {best} (RMS |dj| vs nonlinear FEM, um: {ranking}); with the min metric "
                 f"for every positioning the closest is {best_lfl} (arclength "
                 f"{lfl['arclength'].rms * UM:.3f} um RMS, max {lfl['arclength'].max * UM:.3f} um at "
-                f"{math.degrees(lfl['arclength'].phi_at_max):.1f} deg)"
+                f"{math.degrees(lfl['arclength'].phi_at_max):.1f} deg); vs the linear FEM the closest is "
+                f"{best_lin} ({lin[best_lin].rms * UM:.3f} um RMS, arclength {lin['arclength'].rms * UM:.3f})"
             ),
         }
     ]
@@ -212,6 +215,7 @@ def verdicts(study: Study) -> list[dict]:
         f"in {zone.size} teeth, {math.degrees(zone.min()):.1f}-{math.degrees(zone.max()):.1f} deg"
         if zone.size else "nowhere"
     )
+    lin_excess = np.abs(dm.v) - np.abs(study.fem["linear"].v)
     out.append(
         {
             "claim": "the theory's v exceeds v_FEM in some zones",
@@ -219,7 +223,9 @@ def verdicts(study: Study) -> list[dict]:
             "text": (
                 f"|v| - |v_FEM| > {V_TOL * UM:.2f} um {zone_text}; largest excess "
                 f"{excess[k] * UM:.3f} um at {math.degrees(fem.phi[k]):.1f} deg, smallest "
-                f"{excess.min() * UM:.3f} um (displacement-method v vs nonlinear FEM)"
+                f"{excess.min() * UM:.3f} um (displacement-method v vs nonlinear FEM); vs the linear "
+                f"FEM the excess is at most {lin_excess.max() * UM:.3f} um, in "
+                f"{int(np.sum(lin_excess > V_TOL))} teeth"
             ),
         }
     )

@@ -74,3 +74,25 @@ def write_inp(path, mesh, design, material: Material = Material(), *, nlgeom: bo
     """Write :func:`inp_text` to ``path``."""
     with open(path, "w") as f:
         f.write(inp_text(mesh, design, material, nlgeom=nlgeom))
+
+
+def read_ccx_displacements(path, mesh) -> np.ndarray:
+    """Nodal displacements (N, 2) in S_w from a CalculiX ``.dat`` file of this deck.
+
+    Takes the last displacement block. ccx prints the INNER nodes in their cylindrical
+    frame (flag ``L``): (u_r, u_θ') with θ' counter-clockwise, i.e. along −e_θ here.
+    """
+    text = open(path).read()
+    block = text.rsplit("displacements", 1)[-1].split("stresses")[0]
+    u = np.full((len(mesh.nodes), 2), np.nan)
+    for line in block.splitlines():
+        p = line.split()
+        if len(p) >= 4 and p[0].isdigit():
+            i = int(p[0]) - 1
+            u[i] = float(p[1]), float(p[2])
+            if p[-1] == "L":
+                th = np.arctan2(mesh.nodes[i, 0], mesh.nodes[i, 1])
+                u[i] = u[i, 0] * np.array([np.sin(th), np.cos(th)]) - u[i, 1] * np.array([np.cos(th), -np.sin(th)])
+    if np.isnan(u).any():
+        raise ValueError(f"{path}: displacements of {int(np.isnan(u[:, 0]).sum())} nodes are missing")
+    return u
