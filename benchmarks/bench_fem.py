@@ -26,6 +26,7 @@ from swgjax.fem import (
     build_mesh,
     neutral_results,
     read_ccx_displacements,
+    rim_von_mises,
     solve_linear,
     solve_nonlinear,
     tooth_results,
@@ -136,6 +137,34 @@ def plain_ring(design):
         print(f"{s_r:8.3f} {s_r / float(swgjax.geometry(d).rm):8.4f} {err:15.4e}")
 
 
+def stress(design):
+    """Rim von Mises at three levels: the inner surface converges, the root corner does not."""
+    print("\n== rim von Mises [MPa] (seed): inner surface r_in vs max over rim Gauss points")
+    print(f"{'level':<8} {'model':<10} {'solve':<10} {'inner max':>10} {'at deg':>7} {'Gauss max':>10} {'at deg':>7} {'r [mm]':>8}")
+    for level in ("coarse", "default", "fine"):
+        for teeth in (True, False):
+            mesh = build_mesh(design, LEVELS[level], teeth=teeth)
+            for kind, solve in (("linear", solve_linear), ("nonlinear", solve_nonlinear)):
+                s = rim_von_mises(mesh, solve(mesh, design).u, Material(), kind == "nonlinear")
+                print(f"{level:<8} {'toothed' if teeth else 'plain':<10} {kind:<10} {s.inner_max:10.1f} "
+                      f"{np.degrees(s.inner_at_theta):7.2f} {s.max:10.1f} {np.degrees(s.at_theta):7.2f} {s.at_radius:8.4f}")
+    g = swgjax.geometry(design)
+    phi = jnp.linspace(0.0, np.pi / 2, 4001)
+    d2w = jax.vmap(jax.grad(lambda p: swgjax.displacement(design, p).dw))(phi)
+    kappa = np.abs(np.asarray(swgjax.displacement(design, phi).w + d2w)) / float(g.rm) ** 2
+    print(f"thin-ring bending stress E (s_r/2) max|w + w''| / r_m^2 = {Material().E * float(design.rim_thickness) / 2 * kappa.max():.1f} MPa")
+    mesh = build_mesh(design, LEVELS["default"])
+    for kind, solve in (("linear", solve_linear), ("nonlinear", solve_nonlinear)):
+        x = mesh.nodes + solve(mesh, design).u
+        p = x[mesh.neutral]
+        t = np.linspace(-1.0, 1.0, 41)
+        n = np.stack([t * (t - 1) / 2, 1 - t * t, t * (t + 1) / 2], -1)
+        length = sum(np.sum(np.hypot(*np.diff(n @ p[i : i + 3], axis=0).T)) for i in range(0, len(p) - 2, 2))
+        stretch = length - float(g.rm) * np.pi / 2
+        print(f"{kind:<9} deformed neutral quarter is {stretch * UM:.3f} um longer than r_m pi/2 "
+              f"(mean strain {stretch / (float(g.rm) * np.pi / 2):.2e})")
+
+
 def v_sources(design):
     """Where v_FEM − v comes from: teeth (linear FEM) and geometric nonlinearity (plain ring)."""
     print("\n== v_FEM - v_theory at r_m (four-roller seed, default level): teeth vs nonlinearity")
@@ -194,6 +223,7 @@ def main():
     convergence(design)
     linear_vs_nonlinear(mesh, lin, nl, design)
     plain_ring(design)
+    stress(design)
     v_sources(design)
     mu_sources(mesh, nl, design)
     calculix(design)

@@ -19,7 +19,7 @@ def test_fem_command_json_and_inp(tmp_path, capsys):
     inp = tmp_path / "model.inp"
     assert main(["fem", "--level", "coarse", "--json", str(out), "--inp", str(inp)]) == 0
     text = capsys.readouterr()
-    assert "rim von Mises max" in text.out and "nonlinear: load 1.000 iteration" in text.err
+    assert "rim von Mises: inner surface max" in text.out and "nonlinear: load 1.000 iteration" in text.err
     data = json.loads(out.read_text())
     assert set(data["fem"]) == {"linear", "nonlinear"}
     for part in data["fem"].values():

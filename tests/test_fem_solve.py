@@ -16,6 +16,7 @@ from swgjax.fem import (
     Material,
     Resolution,
     build_mesh,
+    rim_von_mises,
     solve_linear,
     solve_nonlinear,
     tooth_results,
@@ -106,20 +107,26 @@ def test_boundary_conditions_hold(coarse):
     assert np.abs(u[coarse.sym_x, 0]).max() < 1e-14 and np.abs(u[coarse.sym_y, 1]).max() < 1e-14
 
 
-def test_plain_ring_v_approaches_inextensible_as_rim_thins():
-    """Cosine WG, no teeth: max|v_FEM − v| / (w0/2) falls with the rim thickness."""
-    errors = []
+def test_plain_ring_approaches_thin_ring_theory_as_rim_thins():
+    """Cosine WG, no teeth: max|v_FEM − v| / (w0/2) falls with the rim thickness, and the
+    inner-surface von Mises stress approaches the thin-ring bending stress
+    E (s_r/2) |w + w″| / r_m² = E (s_r/2) 3 w0 / r_m² (curved-beam excess ∝ s_r/r_m)."""
+    errors, stress_ratio = [], []
     for s_r in (0.6, 0.3, 0.15):
         design = dataclasses.replace(SEED, wave_generator="cosine", rim_thickness=s_r)
+        g = swgjax.geometry(design)
         mesh = build_mesh(design, Resolution(rim=2, height=1, tooth=2, space=2), teeth=False)
         u = solve_linear(mesh, design).u
         ids = mesh.neutral[mesh.axis]
         th = mesh.phi
         v = np.sum(u[ids] * np.stack([np.cos(th), -np.sin(th)], -1), -1)
-        w0 = float(G.w0)
+        w0 = float(g.w0)
         errors.append(np.abs(v - (-(w0 / 2) * np.sin(2 * th))).max() / (w0 / 2))
+        sigma = rim_von_mises(mesh, u, Material(), False).inner_max
+        stress_ratio.append(sigma / (Material().E * s_r / 2 * 3 * w0 / float(g.rm) ** 2))
     assert errors[0] > errors[1] > errors[2]
     assert errors[2] < 0.01  # 1 % of the amplitude at s_r/r_m ≈ 1.1 %
+    assert 1 < stress_ratio[2] < stress_ratio[1] < stress_ratio[0] < 1.03
 
 
 def test_mesh_convergence_of_tip_clearance():

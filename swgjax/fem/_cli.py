@@ -16,6 +16,7 @@ from ._report import (
     format_errors,
     format_linear_vs_nonlinear,
     format_solver,
+    format_stress,
     format_teeth,
     format_verdicts,
     plot_study,
@@ -97,8 +98,7 @@ def run_fem(args) -> int:
         print(f"\n{kind} FEM (um; '-' = tip out of radial overlap):")
         print(format_teeth(results[kind]))
         print(format_solver(kind, sol))
-        st = stress[kind]
-        print(f"rim von Mises max {st.max:.1f} MPa at Theta = {st.at_theta * 57.29578:.2f} deg, r = {st.at_radius:.4f} mm")
+        print(format_stress(kind, stress[kind]))
     timings["total"] = time.perf_counter() - t0
     if args.json:
         write_json(args.json, fem_payload(design, mesh, solutions, results, stress, timings))
@@ -113,6 +113,8 @@ def run_validate(args) -> int:
     print(f"mesh: {s['elements']} CPS8 elements, {s['nodes']} nodes, {s['dofs']} dofs, {resolution}")
     print(format_solver("linear", study.linear))
     print(format_solver("nonlinear", study.nonlinear))
+    for kind, st in study.stress.items():
+        print(format_stress(kind, st))
     print()
     dev = deviation_table(study)
     print(format_deviation(dev, "deviation table: theory vs nonlinear FEM (tooth-axis node on r_m)"))

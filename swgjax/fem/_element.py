@@ -53,16 +53,18 @@ N_GAUSS = np.asarray(jax.vmap(shape)(GAUSS_POINTS[:, 0], GAUSS_POINTS[:, 1]))  #
 DN_GAUSS = np.asarray(jax.vmap(shape_grad)(GAUSS_POINTS[:, 0], GAUSS_POINTS[:, 1]))  # (9, 8, 2)
 
 
-def jacobian(X):
-    """dx/dξ at the 9 Gauss points of the element with node coordinates X (8, 2): (9, 2, 2)."""
-    return jnp.einsum("ai,gaj->gij", X, DN_GAUSS)
+def jacobian(X, dn_ref=DN_GAUSS):
+    """dx/dξ (P, 2, 2) of the element X (8, 2) at the P points of ``dn_ref`` (P, 8, 2).
+
+    The default points are the 9 Gauss points.
+    """
+    return jnp.einsum("ai,gaj->gij", X, dn_ref)
 
 
-def gradients(X):
-    """(∂N_a/∂X at the Gauss points (9, 8, 2), |J| w_g (9,)) of the element X (8, 2)."""
-    J = jacobian(X)
-    dN = jnp.einsum("gaj,gji->gai", DN_GAUSS, jnp.linalg.inv(J))
-    return dN, jnp.linalg.det(J) * GAUSS_WEIGHTS
+def gradients(X, dn_ref=DN_GAUSS):
+    """(∂N_a/∂X (P, 8, 2), det J (P,)) at the points of ``dn_ref``."""
+    J = jacobian(X, dn_ref)
+    return jnp.einsum("gaj,gji->gai", dn_ref, jnp.linalg.inv(J)), jnp.linalg.det(J)
 
 
 def plane_stress(strain, E, nu):
@@ -71,27 +73,27 @@ def plane_stress(strain, E, nu):
     return E / (1 - nu * nu) * ((1 - nu) * strain + nu * tr * jnp.eye(2))
 
 
-def displacement_gradient(X, u):
-    """∇u = ∂u/∂X at the Gauss points (9, 2, 2), and |J| w_g (9,)."""
-    dN, dvol = gradients(X)
-    return jnp.einsum("ai,gaj->gij", u, dN), dN, dvol
+def displacement_gradient(X, u, dn_ref=DN_GAUSS):
+    """∇u = ∂u/∂X (P, 2, 2) at the points of ``dn_ref``, with ∂N/∂X and det J."""
+    dN, det = gradients(X, dn_ref)
+    return jnp.einsum("ai,gaj->gij", u, dN), dN, det
 
 
 def internal_force(X, u, E, nu, nonlinear: bool):
     """Element internal-force vector f_e (8, 2), N, for node coordinates X and displacements u."""
-    H, dN, dvol = displacement_gradient(X, u)
+    H, dN, det = displacement_gradient(X, u)
     if nonlinear:
         F = jnp.eye(2) + H
         green = 0.5 * (jnp.einsum("gki,gkj->gij", F, F) - jnp.eye(2))
         P = F @ plane_stress(green, E, nu)
     else:
         P = plane_stress(0.5 * (H + jnp.swapaxes(H, -1, -2)), E, nu)
-    return jnp.einsum("gij,gaj,g->ai", P, dN, dvol)
+    return jnp.einsum("gij,gaj,g->ai", P, dN, det * GAUSS_WEIGHTS)
 
 
-def cauchy_stress(X, u, E, nu, nonlinear: bool):
-    """Cauchy stress at the Gauss points (9, 2, 2), MPa: C ε, or F S Fᵀ / det F."""
-    H, _, _ = displacement_gradient(X, u)
+def cauchy_stress(X, u, E, nu, nonlinear: bool, dn_ref=DN_GAUSS):
+    """Cauchy stress (P, 2, 2), MPa, at the points of ``dn_ref``: C ε, or F S Fᵀ / det F."""
+    H, _, _ = displacement_gradient(X, u, dn_ref)
     if not nonlinear:
         return plane_stress(0.5 * (H + jnp.swapaxes(H, -1, -2)), E, nu)
     F = jnp.eye(2) + H
@@ -124,4 +126,5 @@ batched_force_and_tangent = jax.jit(
 batched_jacobian_det = jax.jit(jax.vmap(lambda X: jnp.linalg.det(jacobian(X))))
 """det(dx/dξ) at the 9 Gauss points of every element, (E, 9)."""
 
-batched_cauchy = jax.jit(jax.vmap(cauchy_stress, in_axes=(0, 0, None, None, None)), static_argnums=4)
+batched_cauchy = jax.jit(jax.vmap(cauchy_stress, in_axes=(0, 0, None, None, None, None)), static_argnums=4)
+"""``cauchy_stress`` vmapped over elements: (X, u, E, ν, nonlinear, dn_ref (P, 8, 2))."""

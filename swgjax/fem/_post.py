@@ -19,11 +19,12 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import numpy as np
 
 from .._clearance import clearance
 from .._geometry import geometry
-from ._element import N_GAUSS, batched_cauchy, von_mises
+from ._element import DN_GAUSS, N_GAUSS, batched_cauchy, shape, shape_grad, von_mises
 
 EDGE_SAMPLES = 33  # points per flank edge for the ``min`` metric (ends included)
 _BISECTIONS = 60
@@ -159,22 +160,45 @@ def tooth_results(mesh, design, u) -> ToothResults:
 
 
 class RimStress(NamedTuple):
-    """Von Mises stress at the Gauss points of the rim elements."""
+    """Von Mises (Cauchy) stress in the rim, MPa.
 
-    von_mises: np.ndarray  # (E_rim, 9) MPa
-    points: np.ndarray  # (E_rim, 9, 2) undeformed Gauss-point positions, mm
-    max: float  # MPa
-    at_theta: float  # Θ of the maximum, rad
-    at_radius: float  # r of the maximum, mm
+    ``max`` is over the rim's Gauss points. Without a root fillet it sits at the sharp
+    tooth-root corner, a stress singularity, so it grows with mesh refinement. The
+    inner-surface values (r = r_in, away from the corners) converge: they are the
+    assembly bending stress of the strength check.
+    """
+
+    max: float  # max over the rim Gauss points, MPa (singular at sharp roots)
+    at_theta: float  # Θ of that maximum, rad
+    at_radius: float  # r of that maximum, mm
+    inner: np.ndarray  # (M,) von Mises on the inner surface r = r_in, MPa
+    inner_theta: np.ndarray  # (M,) Θ of those points, rad (ascending)
+    inner_max: float  # MPa
+    inner_at_theta: float  # rad
+
+
+_INNER_POINTS = np.array([(a, -1.0) for a in (-np.sqrt(0.6), 0.0, np.sqrt(0.6))])
+_DN_INNER = np.asarray(jax.vmap(shape_grad)(_INNER_POINTS[:, 0], _INNER_POINTS[:, 1]))  # (3, 8, 2)
+_N_INNER = np.asarray(jax.vmap(shape)(_INNER_POINTS[:, 0], _INNER_POINTS[:, 1]))  # (3, 8)
 
 
 def rim_von_mises(mesh, u, material, nonlinear: bool) -> RimStress:
-    """Von Mises (Cauchy) stress in the rim, MPa; the assembly bending stress check."""
+    """Von Mises stress in the rim: over its Gauss points, and along the inner surface."""
+    E, nu = float(material.E), float(material.nu)
     rim = np.flatnonzero(mesh.tooth_of < 0)
     X = mesh.nodes[mesh.elements[rim]]
-    sigma = batched_cauchy(X, u[mesh.elements[rim]], float(material.E), float(material.nu), nonlinear)
-    vm = np.asarray(von_mises(sigma))
+    vm = np.asarray(von_mises(batched_cauchy(X, u[mesh.elements[rim]], E, nu, nonlinear, DN_GAUSS)))
     pts = np.einsum("ga,eai->egi", N_GAUSS, X)
     e, q = np.unravel_index(np.argmax(vm), vm.shape)
     p = pts[e, q]
-    return RimStress(vm, pts, float(vm[e, q]), float(_angle(p)), float(np.hypot(*p)))
+    on_inner = np.zeros(len(mesh.nodes), bool)
+    on_inner[mesh.inner] = True
+    first = mesh.elements[rim]
+    inner = rim[on_inner[first[:, 0]] & on_inner[first[:, 1]]]  # η = −1 edge on r_in
+    Xi = mesh.nodes[mesh.elements[inner]]
+    vi = np.asarray(von_mises(batched_cauchy(Xi, u[mesh.elements[inner]], E, nu, nonlinear, _DN_INNER))).ravel()
+    ti = _angle(np.einsum("ga,eai->egi", _N_INNER, Xi)).ravel()
+    order = np.argsort(ti)
+    vi, ti = vi[order], ti[order]
+    k = int(np.argmax(vi))
+    return RimStress(float(vm[e, q]), float(_angle(p)), float(np.hypot(*p)), vi, ti, float(vi[k]), float(ti[k]))

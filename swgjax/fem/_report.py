@@ -23,7 +23,21 @@ def arrays(res) -> dict:
 
 
 def _stress(s) -> dict:
-    return {"max_mpa": s.max, "theta_rad": s.at_theta, "r_mm": s.at_radius}
+    return {
+        "inner_surface_max_mpa": s.inner_max, "inner_surface_theta_rad": s.inner_at_theta,
+        "inner_surface_mpa": json_list(s.inner), "inner_surface_points_theta_rad": json_list(s.inner_theta),
+        "gauss_max_mpa": s.max, "gauss_max_theta_rad": s.at_theta, "gauss_max_r_mm": s.at_radius,
+    }
+
+
+def format_stress(name, s) -> str:
+    """The rim stress lines: the converged inner-surface value and the singular corner value."""
+    return (
+        f"{name} rim von Mises: inner surface max {s.inner_max:.1f} MPa at Theta = "
+        f"{math.degrees(s.inner_at_theta):.2f} deg (bending stress of assembly); max over rim Gauss "
+        f"points {s.max:.1f} MPa at Theta = {math.degrees(s.at_theta):.2f} deg, r = {s.at_radius:.4f} mm "
+        "(sharp tooth-root corner without fillet: singular, grows with refinement)"
+    )
 
 
 def _history(sol) -> list:
