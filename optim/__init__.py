@@ -1,0 +1,39 @@
+"""optim: gradient-based design optimization of strain wave gears on top of ``swgjax``.
+
+The default study moves w0*, β, h_a* and α inside bounds so that the working-flank backlash
+is uniform over a fixed working zone of engaged teeth and free of interference
+(docs/optim.md). Example::
+
+    import swgjax, optim
+    config = optim.config_from_dict({})           # the default study on the seed design
+    result = optim.optimize(*config)
+    print(result.terms, result.to_toml())
+"""
+
+from ._config import Config as Config
+from ._config import config_from_dict as config_from_dict
+from ._config import load_config as load_config
+from ._driver import OPTIMIZERS as OPTIMIZERS
+from ._driver import REASONS as REASONS
+from ._driver import Driver as Driver
+from ._driver import Settings as Settings
+from ._driver import driver as driver
+from ._objective import DEFAULT_WEIGHTS as DEFAULT_WEIGHTS
+from ._objective import TERMS as TERMS
+from ._objective import Objective as Objective
+from ._objective import objective_terms as objective_terms
+from ._objective import objective_value as objective_value
+from ._objective import rim_stress as rim_stress
+from ._optimize import loss as loss
+from ._optimize import optimize as optimize
+from ._result import Result as Result
+from ._result import Runs as Runs
+from ._space import DEFAULT_BOUNDS as DEFAULT_BOUNDS
+from ._space import VARIABLES as VARIABLES
+from ._space import Space as Space
+from ._space import check_bounds as check_bounds
+from ._space import make_space as make_space
+from ._teeth import Teeth as Teeth
+from ._teeth import teeth as teeth
+from ._check import check as check
+from ._check import Check as Check

@@ -1,0 +1,50 @@
+"""Hard verification of a design: the ``min`` metric with dense flank sampling, no smoothing."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+import swgjax
+from swgjax._summary import flank_summary
+
+from ._teeth import UM
+
+
+class Check(NamedTuple):
+    """Interference and near-contact figures of one design (clearances in µm)."""
+
+    backlash: swgjax.Backlash  # per tooth, numpy (mm)
+    engaged: int  # teeth with both flanks engaged
+    interfering_plus: int  # engaged teeth with j₊ < −1e-9 mm
+    interfering_minus: int  # the same for j₋
+    min_plus: float  # smallest engaged j₊, µm
+    min_minus: float  # smallest engaged j₋, µm
+    within_5um: int  # engaged teeth with 0 ≤ j₊ ≤ 5 µm (the working flank)
+    within_1um: int  # engaged teeth with 0 ≤ j₊ ≤ 1 µm
+
+    @property
+    def interference_free(self) -> bool:
+        return self.interfering_plus == 0 and self.interfering_minus == 0
+
+
+def check(design, method: str = "arclength:min", flank_samples: int = 256) -> Check:
+    """Per-tooth backlash of ``design`` by ``method`` (hard minimum) and its summary."""
+    b = swgjax.backlash(design, method=method, flank_samples=flank_samples)
+    b = swgjax.Backlash(*(np.asarray(x) for x in b))
+    for j, engaged in ((b.j_plus, b.engaged_plus), (b.j_minus, b.engaged_minus)):
+        if np.any(engaged & ~np.isfinite(j)):
+            raise FloatingPointError(f"swgjax.backlash returned NaN for an engaged flank of {design}")
+    plus = flank_summary(b.phi, b.j_plus, b.engaged_plus)
+    minus = flank_summary(b.phi, b.j_minus, b.engaged_minus)
+    return Check(
+        backlash=b,
+        engaged=int(np.sum(b.engaged)),
+        interfering_plus=int(plus.interfering),
+        interfering_minus=int(minus.interfering),
+        min_plus=float(plus.min) * UM,
+        min_minus=float(minus.min) * UM,
+        within_5um=int(plus.within_5um),
+        within_1um=int(plus.within_1um),
+    )

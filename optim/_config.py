@@ -1,0 +1,93 @@
+"""Study configuration from TOML: variables and bounds, objective, optimizer.
+
+Example (every table and key is optional; the values shown are the defaults)::
+
+    [variables]             # name = [lower, upper], TOML units (degrees for *_deg)
+    deformation = [0.8, 1.3]
+    roller_angle_deg = [10.0, 40.0]
+    addendum = [0.5, 1.2]
+    pressure_angle_deg = [14.5, 27.5]
+
+    [objective]
+    method = "arclength:softmin"
+    zone_deg = 60.0         # the working zone that must stay engaged
+    # ... any other field of optim.Objective (lengths in mm)
+
+    [objective.weights]     # term = weight >= 0; terms not listed are off
+    uniformity = 1.0
+    interference = 10.0
+    engagement = 1.0
+
+    [optimizer]
+    name = "lbfgs"          # or "adam"
+    steps = 200
+    learning_rate = 0.05    # adam only
+    gtol = 1e-6
+    rtol = 1e-12
+    starts = 1
+    seed = 0
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from typing import NamedTuple
+
+import swgjax
+
+from ._driver import Settings
+from ._objective import Objective
+from ._space import DEFAULT_BOUNDS, Space, make_space
+
+_TABLES = ("variables", "objective", "optimizer")
+
+
+class Config(NamedTuple):
+    """A parsed study: the space over a base design, the objective and the optimizer."""
+
+    space: Space
+    objective: Objective
+    settings: Settings
+
+
+def _fields(cls, values: dict, table: str) -> dict:
+    allowed = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(values) - set(allowed))
+    if unknown:
+        raise ValueError(f"[{table}]: unknown key(s) {', '.join(unknown)}: allowed are {', '.join(allowed)}")
+    return values
+
+
+def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Config:
+    """A validated :class:`Config` from a dict shaped like the TOML file (see module doc)."""
+    unknown = sorted(set(values) - set(_TABLES))
+    if unknown:
+        raise ValueError(f"unknown table(s) {', '.join(unknown)}: allowed are {', '.join(_TABLES)}")
+    for table in _TABLES:
+        if not isinstance(values.get(table, {}), dict):
+            raise ValueError(f"[{table}] must be a table")
+    base = swgjax.seed_design() if design is None else design
+    space = make_space(base, values.get("variables") or DEFAULT_BOUNDS)
+    objective = dict(values.get("objective", {}))
+    weights = objective.pop("weights", None)
+    if weights is not None:
+        if not isinstance(weights, dict):
+            raise ValueError("[objective.weights] must be a table of term = weight")
+        objective["weights"] = tuple(weights.items())
+    objective = Objective(**_fields(Objective, objective, "objective"))
+    settings = Settings(**_fields(Settings, dict(values.get("optimizer", {})), "optimizer"))
+    return Config(space, objective, settings)
+
+
+def load_config(path, design: swgjax.Design | None = None) -> Config:
+    """Read a study TOML file; errors name the file, the key, its value and what is allowed."""
+    with open(path, "rb") as f:
+        try:
+            values = tomllib.load(f)
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"{path}: not a valid TOML file: {e}") from None
+    try:
+        return config_from_dict(values, design)
+    except (ValueError, TypeError) as e:
+        raise ValueError(f"{path}: {e}") from None

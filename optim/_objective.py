@@ -1,0 +1,177 @@
+"""Composable design objectives over the per-tooth clearances (all lengths in µm).
+
+With j_k = j₊ of tooth k (the working flank), o_k its radial overlap depth and the zone
+Z = {k : φ_k ≤ φ_Z} of teeth that must carry the load, the terms are
+
+- ``uniformity``  U = Σ u_k (j_k − j̄)² / Σ u_k,  j̄ = Σ u_k j_k / Σ u_k,  u_k = [k∈Z]·S(o_k/δ),
+- ``interference`` I = Σ_k Σ_s a_ks · H(j_min − j_ks),  a_ks = S((o_ks + δ)/δ) (both flanks),
+- ``engagement``  E = Σ_{k∈Z} H(d_Z − o_k)  (the zone stays engaged: the anti-gaming guard),
+- ``mean``        (j̄ − j_target)²,
+- ``play``        Σ u_k (j₊ + j₋)_k / Σ u_k,
+- ``stress``      H_σ(σ_max − σ_allow), σ_max the smooth max over φ of E·(s_r/2)·|w + w″|/r_m²,
+- ``contact``     −Σ_k S(o_k/δ)·σ(j_k/ε)·σ((j_t − j_k)/ε)  (a reward: teeth near contact),
+
+where S(t) = t³(10 − 15t + 6t²) clipped to [0, 1] (C², exactly 0 and 1 outside [0, 1]),
+H(x) = (ε·softplus(x/ε))² is a smooth squared hinge of width ε and σ is the logistic
+function. The objective is Σ weight·term; the default is uniformity + interference on
+``arclength:softmin`` with the engagement guard.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import swgjax
+
+from ._teeth import UM, Teeth, teeth
+
+TERMS = ("uniformity", "interference", "engagement", "mean", "play", "stress", "contact")
+DEFAULT_WEIGHTS = {"uniformity": 1.0, "interference": 10.0, "engagement": 1.0}
+
+
+@dataclasses.dataclass(frozen=True)
+class Objective:
+    """Settings of the objective; lengths in mm as in ``swgjax`` (converted to µm inside).
+
+    Attributes:
+        weights: {term: weight ≥ 0}; terms not listed have weight 0 (see :data:`TERMS`).
+        method: backlash method ``POSITIONING:METRIC`` used inside the objective.
+        flank_samples, tau: ``softmin`` settings (samples along the flank, temperature mm).
+        zone_deg: the working zone φ ≤ zone_deg (deg) whose teeth must stay engaged.
+        engage_width: δ, width of the smooth engagement weight S(o/δ), mm.
+        engage_depth: d_Z, the radial overlap every zone tooth must keep, mm.
+        j_min: interference margin, mm (clearance below it is penalized, both flanks).
+        softness: ε, width of the smooth hinges and of the contact count, mm.
+        mean_target: j_target of the ``mean`` term, mm.
+        contact_threshold: j_t of the ``contact`` count, mm.
+        stress_allow: σ_allow of the ``stress`` term, MPa.
+        youngs_modulus: E of the FS, MPa.
+    """
+
+    weights: tuple[tuple[str, float], ...] = tuple(DEFAULT_WEIGHTS.items())
+    method: str = "arclength:softmin"
+    flank_samples: int = 32
+    tau: float = 1e-4
+    zone_deg: float = 60.0
+    engage_width: float = 0.010
+    engage_depth: float = 0.020
+    j_min: float = 0.0
+    softness: float = 1e-4
+    mean_target: float = 0.002
+    contact_threshold: float = 0.005
+    stress_allow: float = 400.0
+    youngs_modulus: float = 206e3
+
+    def __post_init__(self):
+        weights = dict(self.weights)
+        for name, w in weights.items():
+            if name not in TERMS:
+                raise ValueError(f"unknown objective term {name!r}: allowed are " + ", ".join(TERMS))
+            if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w >= 0):
+                raise ValueError(f"weight of {name}={w!r} is invalid: allowed is a finite number >= 0")
+        if not any(w > 0 for w in weights.values()):
+            raise ValueError("all objective weights are 0: allowed is at least one weight > 0")
+        object.__setattr__(self, "weights", tuple((n, float(w)) for n, w in weights.items()))
+        swgjax.parse_method(self.method)
+        positive = ("tau", "engage_width", "softness", "contact_threshold", "stress_allow", "youngs_modulus")
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}={value!r} is invalid: allowed is a finite number > 0")
+        if not 0 < self.zone_deg <= 90:
+            raise ValueError(f"zone_deg={self.zone_deg!r} is invalid: allowed is 0 < zone_deg <= 90")
+        if not (math.isfinite(self.engage_depth) and self.engage_depth >= 0):
+            raise ValueError(f"engage_depth={self.engage_depth!r} is invalid: allowed is a finite number >= 0 mm")
+        if isinstance(self.flank_samples, bool) or not isinstance(self.flank_samples, int) or self.flank_samples < 2:
+            raise ValueError(f"flank_samples={self.flank_samples!r} is invalid: allowed is an integer >= 2")
+
+
+def smooth_step(t):
+    """S(t) = t³(10 − 15t + 6t²) on [0, 1], 0 below and 1 above (C²)."""
+    t = jnp.clip(t, 0.0, 1.0)
+    return t**3 * (10 - 15 * t + 6 * t * t)
+
+
+def hinge(x, width):
+    """H(x) = (w·softplus(x/w))²: ≈ max(x, 0)² for |x| ≫ w, smooth everywhere."""
+    return (width * jax.nn.softplus(x / width)) ** 2
+
+
+def zone_mask(design, zone_deg: float) -> np.ndarray:
+    """1.0 for the teeth of ``swgjax.tooth_angles`` with φ ≤ zone_deg, else 0.0."""
+    return (swgjax.tooth_angles(design) <= math.radians(zone_deg) + 1e-12).astype(float)
+
+
+def rim_stress(design, objective: Objective, samples: int = 181):
+    """Smooth max over 0 ≤ φ ≤ π/2 of the rim bending stress E·(s_r/2)·|w + w″|/r_m², MPa."""
+    phi = jnp.linspace(0.0, math.pi / 2, samples)
+
+    def curvature_change(p):
+        w = swgjax.displacement(design, p).w
+        d2w = jax.jvp(lambda q: swgjax.displacement(design, q).dw, (p,), (jnp.ones_like(p),))[1]
+        return w + d2w
+
+    rm = swgjax.geometry(design).rm
+    sigma = objective.youngs_modulus * design.rim_thickness / 2 * jnp.abs(jax.vmap(curvature_change)(phi)) / rm**2
+    return jax.nn.logsumexp(sigma)  # within log(samples) MPa above the sampled max
+
+
+def _terms_from_teeth(t: Teeth, zone, objective: Objective, design):
+    """{term: value} for every term with a nonzero weight."""
+    o = objective
+    eps, delta = o.softness * UM, o.engage_width * UM
+    overlap = jnp.minimum(t.overlap_plus, t.overlap_minus)
+    engaged = smooth_step(overlap / delta)
+    u = zone * engaged
+    total = jnp.sum(u)
+    mean = jnp.sum(u * t.j_plus) / total
+    weights = dict(o.weights)
+    out = {}
+    for name in TERMS:
+        if weights.get(name, 0.0) == 0.0:
+            continue
+        if name == "uniformity":
+            out[name] = jnp.sum(u * (t.j_plus - mean) ** 2) / total
+        elif name == "interference":
+            j_min = o.j_min * UM
+            plus = smooth_step((t.overlap_plus + delta) / delta) * hinge(j_min - t.j_plus, eps)
+            minus = smooth_step((t.overlap_minus + delta) / delta) * hinge(j_min - t.j_minus, eps)
+            out[name] = jnp.sum(plus + minus)
+        elif name == "engagement":
+            out[name] = jnp.sum(zone * hinge(o.engage_depth * UM - overlap, eps))
+        elif name == "mean":
+            out[name] = (mean - o.mean_target * UM) ** 2
+        elif name == "play":
+            out[name] = jnp.sum(u * (t.j_plus + t.j_minus)) / total
+        elif name == "stress":
+            out[name] = hinge(rim_stress(design, o) - o.stress_allow, 1.0)
+        elif name == "contact":
+            near = jax.nn.sigmoid(t.j_plus / eps) * jax.nn.sigmoid((o.contact_threshold * UM - t.j_plus) / eps)
+            out[name] = -jnp.sum(engaged * near)
+    return out
+
+
+def objective_terms(design, objective: Objective = Objective()) -> dict:
+    """{term: value} of ``design`` for the terms with nonzero weight (µm-based units).
+
+    ``design`` may be traced; the tooth angles are those of ``swgjax.tooth_angles``.
+    """
+    phi = swgjax.tooth_angles(design)
+    t = teeth(design, phi, objective.method, objective.flank_samples, objective.tau)
+    return _terms_from_teeth(t, jnp.asarray(zone_mask(design, objective.zone_deg)), objective, design)
+
+
+def total(terms: dict, objective: Objective):
+    """Σ weight·term."""
+    weights = dict(objective.weights)
+    return sum(weights[name] * value for name, value in terms.items())
+
+
+def objective_value(design, objective: Objective = Objective()):
+    """The scalar objective Σ weight·term of ``design`` (differentiable)."""
+    return total(objective_terms(design, objective), objective)

@@ -1,0 +1,89 @@
+"""The result of an optimization: designs, objective terms, history, optimality, all runs."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+import swgjax
+
+from ._space import Space
+
+ACTIVE_TOL = 1e-4
+"""A variable is at a bound when within this fraction of the box width of it."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Runs:
+    """Every start of a multi-start run (S starts, n variables; TOML units)."""
+
+    start: np.ndarray  # (S, n) starting variables
+    x: np.ndarray  # (S, n) final variables
+    objective: np.ndarray  # (S,) final objective
+    steps: np.ndarray  # (S,) steps taken
+    reason: tuple[str, ...]  # why each start stopped
+
+
+@dataclasses.dataclass(frozen=True)
+class Result:
+    """Outcome of :func:`optim.optimize` (the best start when several were run).
+
+    Attributes:
+        space: the variables and bounds; ``space.base`` holds the fixed fields.
+        initial_x, x: variables (TOML units) at the start and at the result.
+        initial_objective, objective: the objective there.
+        initial_terms, terms: {term: value} there (µm-based units, see docs/optim.md).
+        history: {"objective": (k,), "grad_norm": (k,), "params": {name: (k,)}} of the
+            best start, one entry per step (the iterate before that step).
+        steps, reason: steps taken and why the loop stopped (``optim.REASONS``).
+        gradient: ∂f/∂x at the result (per TOML unit of each variable).
+        projected_grad_norm: ‖P(∂f/∂t)‖ with t = (x − lo)/(hi − lo) ∈ [0, 1] the scaled
+            variables and P zeroing components at an active bound that point outward.
+        active_bounds: {name: "lower" | "upper"} for variables at a bound.
+        runs: all starts.
+        best: index of the best start in ``runs``.
+    """
+
+    space: Space
+    initial_x: np.ndarray
+    x: np.ndarray
+    initial_objective: float
+    objective: float
+    initial_terms: dict
+    terms: dict
+    history: dict
+    steps: int
+    reason: str
+    gradient: np.ndarray
+    projected_grad_norm: float
+    active_bounds: dict
+    runs: Runs
+    best: int
+
+    @property
+    def initial_design(self) -> swgjax.Design:
+        return self.space.design(self.initial_x)
+
+    @property
+    def design(self) -> swgjax.Design:
+        return self.space.design(self.x)
+
+    def to_toml(self) -> str:
+        """The final design as design-TOML text (``swgjax compare --design`` reads it)."""
+        return swgjax.design_to_toml(self.design)
+
+    def save_design(self, path) -> None:
+        """Write the final design as a design TOML file."""
+        swgjax.save_design(self.design, path)
+
+
+def optimality(space: Space, x, gradient) -> tuple[float, dict]:
+    """(projected gradient norm in scaled variables, {name: active bound})."""
+    lo, hi = np.asarray(space.lower), np.asarray(space.upper)
+    t = (np.asarray(x) - lo) / (hi - lo)
+    g = np.asarray(gradient) * (hi - lo)
+    at_lower, at_upper = t <= ACTIVE_TOL, t >= 1 - ACTIVE_TOL
+    blocked = (at_lower & (g > 0)) | (at_upper & (g < 0))
+    active = {n: ("lower" if lo_ else "upper") for n, lo_, up in zip(space.names, at_lower, at_upper) if lo_ or up}
+    return float(np.linalg.norm(np.where(blocked, 0.0, g))), active
