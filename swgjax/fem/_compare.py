@@ -45,13 +45,23 @@ class Study(NamedTuple):
     timings: dict  # seconds
 
 
-def analytic(design, phi) -> dict:
-    """{preset: ToothResults} of the analytic presets at the tooth angles ``phi``."""
+def analytic(design, phi, *, like_for_like: bool = True) -> dict:
+    """{preset: ToothResults} of the analytic presets at the tooth angles ``phi``.
+
+    ``j_*_min`` is the preset's positioning with the ``min`` metric. With
+    ``like_for_like=False`` it is computed only where the preset's own metric is ``min``
+    (NaN elsewhere), which saves two compilations of the pipeline.
+    """
     rm = float(geometry(design, np).rm)
     out = {}
     for name, (positioning, metric) in PRESETS.items():
         own = backlash(design, phi, method=name)
-        mn = own if metric == "min" else backlash(design, phi, method=f"{positioning}:min")
+        if metric == "min":
+            mn = own
+        elif like_for_like:
+            mn = backlash(design, phi, method=f"{positioning}:min")
+        else:
+            mn = own._replace(j_plus=np.full(np.shape(phi), np.nan), j_minus=np.full(np.shape(phi), np.nan))
         rho, phi1 = np.asarray(own.rho), np.asarray(own.phi1)
         out[name] = ToothResults(
             phi=np.asarray(phi),
@@ -69,8 +79,15 @@ def analytic(design, phi) -> dict:
     return out
 
 
-def run_study(design, resolution, material: Material = Material(), *, steps: int = 2, progress=None) -> Study:
-    """Mesh, solve linear and nonlinear, post-process, and evaluate the analytic presets."""
+def run_study(
+    design, resolution, material: Material = Material(), *, steps: int = 2, like_for_like: bool = True, progress=None
+) -> Study:
+    """Mesh, solve linear and nonlinear, post-process, and evaluate the analytic presets.
+
+    ``like_for_like=False`` skips the ``min``-metric variants of the presets whose own
+    metric is not ``min`` (see :func:`analytic`); the like-for-like comparison is then
+    left out of the reports.
+    """
     t0 = time.perf_counter()
     mesh = build_mesh(design, resolution)
     if progress:
@@ -88,7 +105,7 @@ def run_study(design, resolution, material: Material = Material(), *, steps: int
     t3 = time.perf_counter()
     if progress:
         progress("analytic presets: " + ", ".join(PRESETS))
-    methods = analytic(design, mesh.phi)
+    methods = analytic(design, mesh.phi, like_for_like=like_for_like)
     t4 = time.perf_counter()
     timings = {
         "mesh": t1 - t0,
@@ -131,10 +148,15 @@ def clearance_error(phi, pairs) -> Error:
 
 
 def method_errors(study: Study, reference: str = "nonlinear", like_for_like: bool = False) -> dict:
-    """{preset: Error} against the FEM (own-metric pairing, or ``min`` for all)."""
+    """{preset: Error} against the FEM (own-metric pairing, or ``min`` for all).
+
+    With ``like_for_like``, methods without ``min`` values (see :func:`analytic`) are left out.
+    """
     fem = study.fem[reference]
     out = {}
     for name, r in study.methods.items():
+        if like_for_like and np.isnan(r.j_plus_min).all() and np.isnan(r.j_minus_min).all():
+            continue
         if like_for_like:
             pairs = [(r.j_plus_min, fem.j_plus_min), (r.j_minus_min, fem.j_minus_min)]
         else:
@@ -178,7 +200,6 @@ def verdicts(study: Study) -> list[dict]:
     own = method_errors(study)
     lfl = method_errors(study, like_for_like=True)
     best = min(own, key=lambda n: own[n].rms)
-    best_lfl = min(lfl, key=lambda n: lfl[n].rms)
     lin = method_errors(study, reference="linear")
     best_lin = min(lin, key=lambda n: lin[n].rms)
     ranking = ", ".join(f"{n} {own[n].rms * UM:.3f}" for n in sorted(own, key=lambda n: own[n].rms))
@@ -187,11 +208,15 @@ def verdicts(study: Study) -> list[dict]:
             "claim": "the arc-length method is closest to the FEM",
             "held": best == "arclength",
             "text": (
-                f"closest is {best} (RMS |dj| vs nonlinear FEM, um: {ranking}); with the min metric "
-                f"for every positioning the closest is {best_lfl} (arclength "
-                f"{lfl['arclength'].rms * UM:.3f} um RMS, max {lfl['arclength'].max * UM:.3f} um at "
-                f"{math.degrees(lfl['arclength'].phi_at_max):.1f} deg); vs the linear FEM the closest is "
-                f"{best_lin} ({lin[best_lin].rms * UM:.3f} um RMS, arclength {lin['arclength'].rms * UM:.3f})"
+                f"closest is {best} (RMS |dj| vs nonlinear FEM, um: {ranking}); "
+                + (
+                    f"with the min metric for every positioning the closest is "
+                    f"{min(lfl, key=lambda n: lfl[n].rms)} (arclength {lfl['arclength'].rms * UM:.3f} um RMS, "
+                    f"max {lfl['arclength'].max * UM:.3f} um at {math.degrees(lfl['arclength'].phi_at_max):.1f} deg); "
+                    if len(lfl) == len(own) else ""
+                )
+                + f"vs the linear FEM the closest is {best_lin} ({lin[best_lin].rms * UM:.3f} um RMS, "
+                f"arclength {lin['arclength'].rms * UM:.3f})"
             ),
         }
     ]

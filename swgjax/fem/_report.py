@@ -122,7 +122,8 @@ def format_errors(study) -> str:
     for n, e in method_errors(study).items():
         lines.append(
             f"{n:<13} {OWN_FEM_METRIC[n]:>10} {e.max * UM:8.3f} {e.rms * UM:8.3f} {math.degrees(e.phi_at_max):7.2f}d "
-            f"{e.max_low * UM:8.3f} {e.max_high * UM:8.3f} | {lfl[n].max * UM:8.3f} {lfl[n].rms * UM:8.3f}"
+            f"{e.max_low * UM:8.3f} {e.max_high * UM:8.3f} | "
+            + (f"{lfl[n].max * UM:8.3f} {lfl[n].rms * UM:8.3f}" if n in lfl else f"{'-':>8} {'-':>8}")
         )
     return "\n".join(lines)
 
