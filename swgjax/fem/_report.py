@@ -101,13 +101,13 @@ def format_solver(name, sol) -> str:
 
 
 def format_deviation(rows, title) -> str:
-    lines = [title, f"{'quantity':<9} {'method':<13} {'theory range':>26} {'FEM range':>26} {'max dev':>11} {'at phi':>8}"]
+    lines = [title, f"{'quantity':<13} {'method':<13} {'theory range':>26} {'FEM range':>26} {'max dev':>11} {'at phi':>8}"]
     for r in rows:
         fmt = "{:.3f}" if r["unit"] == "um" else "{:.4e}"
-        rng = lambda a: f"{fmt.format(a[0])} .. {fmt.format(a[1])}"  # noqa: E731
+        theory, fem = (f"{fmt.format(a[0])} .. {fmt.format(a[1])}" for a in (r["theory_range"], r["fem_range"]))
         lines.append(
-            f"{r['quantity'] + ' [' + r['unit'] + ']':<9} {r['method']:<13} {rng(r['theory_range']):>26} "
-            f"{rng(r['fem_range']):>26} {fmt.format(r['max_deviation']):>11} {r['phi_deg']:7.2f}d"
+            f"{r['quantity'] + ' [' + r['unit'] + ']':<13} {r['method']:<13} {theory:>26} "
+            f"{fem:>26} {fmt.format(r['max_deviation']):>11} {r['phi_deg']:7.2f}d"
         )
     return "\n".join(lines)
 
