@@ -188,8 +188,11 @@ def plot_study(study, directory) -> list[str]:
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
 
-    fig, axes = plt.subplots(2, 4, figsize=(15, 6.5), sharex=True)
-    panels = (("w", UM, "w [µm]"), ("v", UM, "v [µm]"), ("theta_v", 1.0, "θ_v [rad]"), ("phi1", 1.0, "φ_1 [rad]"))
+    fig, axes = plt.subplots(2, 5, figsize=(18, 6.5), sharex=True)
+    panels = (
+        ("w", UM, "w [µm]"), ("v", UM, "v [µm]"), ("theta_v", 1.0, "θ_v [rad]"), ("phi1", 1.0, "φ_1 [rad]"),
+        ("mu", 1.0, "μ [rad]"),
+    )
     for col, (field, scale, label) in enumerate(panels):
         for n in ("displacement", "arclength", "shen"):
             t = getattr(study.methods[n], field)
