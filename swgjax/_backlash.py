@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -13,6 +14,7 @@ from ._clearance import METRICS, flank_clearance
 from ._geometry import geometry
 from ._positioning import POSITIONINGS, Solver, position
 from ._runtime_check import checked
+from ._validate import is_concrete, validate_design
 
 PRESETS = {
     "ivanov": ("ivanov", "centerline"),
@@ -76,6 +78,7 @@ def backlash(
     quadrature_nodes: int = 24,
     implicit: bool = True,
     check: bool = True,
+    masked: bool = True,
 ) -> Backlash:
     """Backlash of ``design`` at FS tooth angles ``phi`` by ``method``.
 
@@ -91,7 +94,11 @@ def backlash(
         tau: softmin temperature, mm; ``softmin`` ≥ ``min`` − τ·log(flank_samples).
         newton_iterations, quadrature_nodes: settings of the arc-length root solve.
         implicit: arc-length gradients by the implicit function theorem (else unrolled).
-        check: validate a traced design at run time (raises ``ValueError``).
+        check: validate a traced design at run time (raises an error naming the
+            parameter; a concrete design is always validated before tracing).
+        masked: NaN where a flank is not engaged (default). With ``False`` the fields
+            hold the metric's continuous extension there instead (finite, smooth across
+            the engagement boundary, but not a clearance): for smooth objectives.
 
     Returns:
         A :class:`Backlash` with per-tooth clearances (mm) and root positions.
@@ -110,21 +117,41 @@ def backlash(
         phi = tooth_angles(design)
     elif not isinstance(phi, jax.core.Tracer) and not np.all(np.isfinite(phi)):
         raise ValueError("phi contains non-finite values: allowed are finite angles in rad")
+    if is_concrete(design):
+        validate_design(design)  # e.g. built by tree_map, which skips the constructor
+        check = False
+    return _backlash(
+        design,
+        jnp.asarray(phi, dtype=float),
+        tau,
+        positioning=positioning,
+        metric=metric,
+        flank_samples=flank_samples,
+        solver=Solver(newton_iterations, quadrature_nodes, implicit),
+        check=check,
+        masked=masked,
+    )
+
+
+@functools.partial(
+    jax.jit, static_argnames=("positioning", "metric", "flank_samples", "solver", "check", "masked")
+)
+def _backlash(design, phi, tau, *, positioning, metric, flank_samples, solver, check, masked):
     if check:
         design = checked(design)
-    solver = Solver(newton_iterations, quadrature_nodes, implicit)
     rm = geometry(design).rm
-    phi = jnp.asarray(phi, dtype=float)
 
     def one_tooth(p):
         root = position(design, rm, p, positioning, solver)
         plus = flank_clearance(design, root, p, 1.0, metric, flank_samples, tau)
         minus = flank_clearance(design, root, p, -1.0, metric, flank_samples, tau)
-        nan = jnp.nan
+        def mask(flank):
+            return jnp.where(flank.engaged, flank.j, jnp.nan) if masked else flank.j
+
         return Backlash(
             phi=p,
-            j_plus=jnp.where(plus.engaged, plus.j, nan),
-            j_minus=jnp.where(minus.engaged, minus.j, nan),
+            j_plus=mask(plus),
+            j_minus=mask(minus),
             engaged=plus.engaged & minus.engaged,
             engaged_plus=plus.engaged,
             engaged_minus=minus.engaged,

@@ -36,9 +36,18 @@ class Flank(NamedTuple):
         return self.overlap >= 0
 
 
+def radius(x, y):
+    """Polar radius √(x² + y²) of the point (x, y), mm.
+
+    Not ``jnp.hypot``: its gradient, which goes through max/min rescaling, came out wrong
+    under ``jit`` of a nested ``vmap`` (designs × teeth) in jax 0.10.2 on CPU.
+    """
+    return jnp.sqrt(x * x + y * y)
+
+
 def polar(x, y):
     """Polar radius and angle (from +y toward +x) of the point (x, y) in S_w."""
-    return jnp.hypot(x, y), jnp.arctan2(x, y)
+    return radius(x, y), jnp.arctan2(x, y)
 
 
 def _depth(geom, r_low, r_high):
@@ -95,7 +104,7 @@ class _Flank:
         return place(self.root, self.geom.rm, x_l, y_l)
 
     def radius(self, r_local):
-        return jnp.hypot(*self.point(r_local))
+        return radius(*self.point(r_local))
 
     def gap(self, r_local):
         return gap(self.geom, self.design.pressure_angle, *self.point(r_local), self.phi_b, self.side)[0]
@@ -118,7 +127,12 @@ class _Flank:
 
 
 def _refine_minimum(flank: _Flank, r, g):
-    """Refine the sampled minimum of g by Newton on g′ = 0 inside its sample bracket."""
+    """Minimum of g over the window from samples ``r`` (ends included) and values ``g``.
+
+    At a window end the sample is the answer, and its gradient includes the motion of the
+    end. An interior sampled minimum is refined by Newton on g′ = 0 inside its sample
+    bracket; there the gradient of g at the fixed optimum is exact (envelope theorem).
+    """
     k = jnp.argmin(g)
     n = r.shape[0]
     lo = r[jnp.maximum(k - 1, 0)]
@@ -132,8 +146,8 @@ def _refine_minimum(flank: _Flank, r, g):
         return jnp.clip(jnp.where(curvature > 0, newton, x), lo, hi)
 
     x = jax.lax.stop_gradient(jax.lax.fori_loop(0, 4, step, r[k]))
-    # At an interior stationary point the gradient of g at fixed x is exact (envelope).
-    return jnp.minimum(jnp.min(g), flank.gap(x))
+    interior = (k > 0) & (k < n - 1)
+    return jnp.where(interior, jnp.minimum(g[k], flank.gap(x)), g[k])
 
 
 def flank_clearance(design, root: Root, phi, side, metric: str, samples: int, tau) -> Flank:
@@ -144,7 +158,7 @@ def flank_clearance(design, root: Root, phi, side, metric: str, samples: int, ta
     flank = _Flank(design, geom, root, phi_b, side)
     if metric == "tip":
         x, y = flank.point(geom.ra1)
-        r_tip = jnp.hypot(x, y)
+        r_tip = radius(x, y)
         return Flank(gap(geom, alpha, x, y, phi_b, side)[0], _depth(geom, r_tip, r_tip))
     if metric == "centerline":
         r_t, theta_t = polar(*place(root, geom.rm, 0.0, geom.ra1))  # T on the tooth axis

@@ -74,7 +74,20 @@ class Design:
         validate_design(self)
 
 
-jax.tree_util.register_dataclass(Design, data_fields=list(REAL_FIELDS), meta_fields=list(STATIC_FIELDS))
+def _flatten(design: Design):
+    children = [(jax.tree_util.GetAttrKey(n), getattr(design, n)) for n in REAL_FIELDS]
+    return children, tuple(getattr(design, n) for n in STATIC_FIELDS)
+
+
+def _unflatten(static, leaves) -> Design:
+    # No validation here: leaves may be tracers, cotangents, batched or sentinel objects.
+    design = object.__new__(Design)
+    for name, value in zip(STATIC_FIELDS + REAL_FIELDS, (*static, *leaves)):
+        object.__setattr__(design, name, value)
+    return design
+
+
+jax.tree_util.register_pytree_with_keys(Design, _flatten, _unflatten)
 
 
 def seed_design() -> Design:

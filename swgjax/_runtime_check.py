@@ -14,21 +14,19 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._validate import is_concrete, valid_mask
+from ._validate import valid_mask, validate_design
 
 
 def _raise_if_invalid(treedef, ok, leaves):
     if not np.all(ok):
-        jax.tree_util.tree_unflatten(treedef, [np.asarray(x) for x in leaves])  # raises
+        validate_design(jax.tree_util.tree_unflatten(treedef, [np.asarray(x) for x in leaves]))
         raise ValueError("invalid design")  # unreachable unless the checks disagree
     first = np.asarray(leaves[0])
     return np.broadcast_to(first, np.broadcast_shapes(first.shape, np.shape(ok))).copy()
 
 
 def checked(design):
-    """``design`` unchanged; if traced, with a run-time error attached for invalid values."""
-    if is_concrete(design):
-        return design  # validated on construction
+    """``design`` (traced) with a run-time error attached for invalid values."""
     leaves, treedef = jax.tree_util.tree_flatten(design)
     ok = valid_mask(design)
 

@@ -14,14 +14,13 @@ SPACE = make_space(swgjax.seed_design())
 
 
 @settings(max_examples=50, deadline=None)
-@given(st.lists(st.floats(-30, 30), min_size=4, max_size=4))
+@given(st.lists(st.floats(-12, 12), min_size=4, max_size=4))
 def test_transform_is_a_bijection_into_the_open_box(u):
     x = np.asarray(SPACE.to_box(np.array(u)))
     lo, hi = np.array(SPACE.lower), np.array(SPACE.upper)
-    assert np.all(x >= lo) and np.all(x <= hi)
-    inside = (x > lo) & (x < hi)  # sigmoid rounds to the bound only for |u| > ~36
-    if inside.all():
-        np.testing.assert_allclose(SPACE.from_box(x), u, rtol=1e-8, atol=1e-8)
+    assert np.all(x > lo) and np.all(x < hi)
+    # logit loses digits as x nears a bound: |du| ≈ eps·|x| / (σ(1 − σ)(hi − lo)).
+    np.testing.assert_allclose(SPACE.from_box(x), u, rtol=0, atol=1e-6)
 
 
 @settings(max_examples=50, deadline=None)

@@ -1,0 +1,127 @@
+"""Tolerance Monte Carlo: nominal and pitch-offset oracles, intervals, invalid samples, errors."""
+
+import math
+
+import jax
+import numpy as np
+import pytest
+from scipy import stats
+
+import swgjax
+from swgjax._sweep import _tolerance as T
+from swgjax._sweep._batch import all_leaves, static_fields
+
+SEED = swgjax.seed_design()
+METHOD = "arclength"
+
+
+def _row(design=SEED):
+    _, reduced, sign = T.full_circle(design)
+    return jax.jit(T._row_fn(static_fields(design), tuple(reduced.tolist()), tuple(sign.tolist()), METHOD, ()))
+
+
+def _inputs(eps, zeta, design=SEED):
+    x = {k: v[0] for k, v in all_leaves(design, {}, 1).items()}
+    z = design.z_flex
+    return dict(x, eps=np.full(z, eps), zeta=np.full(z, zeta))
+
+
+def test_full_circle_maps_all_teeth_onto_the_quarter():
+    phi, reduced, sign = T.full_circle(SEED)
+    assert len(phi) == 140 and np.all((reduced >= 0) & (reduced <= math.pi / 2 + 1e-12))
+    quarter = swgjax.tooth_angles(SEED)
+    # every reduced angle is a quarter tooth; rotation by π keeps the sign, the mirror flips it
+    assert np.allclose(np.min(np.abs(reduced[:, None] - quarter[None]), axis=1), 0, atol=1e-12)
+    np.testing.assert_array_equal(sign[:70], sign[70:])
+    assert np.sum(sign < 0) == 2 * 34
+
+
+def test_zero_offsets_reproduce_backlash_on_all_teeth():
+    b = swgjax.backlash(SEED, method=METHOD)
+    out = _row()(_inputs(0.0, 0.0))
+    _, reduced, sign = T.full_circle(SEED)
+    k = np.rint(reduced / (2 * math.pi / 140)).astype(int)  # quarter index of each tooth
+    want_plus = np.where(sign > 0, np.asarray(b.j_plus)[k], np.asarray(b.j_minus)[k])
+    want_minus = np.where(sign > 0, np.asarray(b.j_minus)[k], np.asarray(b.j_plus)[k])
+    np.testing.assert_allclose(out["j_plus"], want_plus, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(out["j_minus"], want_minus, rtol=0, atol=1e-13)
+    assert int(out["interfering"]) == 4 * 14  # 14 interfering quarter teeth, 4 quarters
+
+
+def test_consistent_offsets_equal_a_shifted_tooth():
+    """FS offset ε with the CS space moved along by ζ = ε z_f/z_b is the tooth at φ + ε."""
+    eps = 2e-4
+    out = _row()(_inputs(eps, eps * 140 / 142))
+    phi = swgjax.tooth_angles(SEED)
+    b = swgjax.backlash(SEED, phi=phi + eps, method=METHOD)
+    n = len(phi)  # teeth 0..35 are unmirrored
+    np.testing.assert_allclose(out["j_plus"][:n], np.asarray(b.j_plus), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(out["j_minus"][:n], np.asarray(b.j_minus), rtol=0, atol=1e-13)
+
+
+def test_cs_offset_opens_the_plus_flank_and_closes_the_minus_flank():
+    zero, moved = _row()(_inputs(0.0, 0.0)), _row()(_inputs(0.0, 1e-4))
+    both = np.isfinite(zero["j_plus"]) & np.isfinite(moved["j_plus"])
+    _, _, sign = T.full_circle(SEED)
+    d_plus = (moved["j_plus"] - zero["j_plus"])[both] * sign[both]
+    assert np.all(d_plus > 0)  # physical + flank opens where the space moves toward +φ
+    both = np.isfinite(zero["j_minus"]) & np.isfinite(moved["j_minus"])
+    assert np.all((moved["j_minus"] - zero["j_minus"])[both] * sign[both] < 0)
+
+
+def test_w0_only_study_agrees_with_a_sweep_of_the_same_designs():
+    r = swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=0.01), 12, seed=4)
+    s = swgjax.sweep({"deformation": SEED.deformation + r.deviations["w0"] / SEED.module})
+    np.testing.assert_allclose(r.min_clearance, s.summary["min_clearance"], rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(r.interfering, 4 * s.summary["interfering"])  # 4 quarters
+    assert r.nominal["min_clearance"] == pytest.approx(float(np.nanmin(swgjax.backlash(SEED).j_plus)), abs=1e-13)
+
+
+def test_invalid_samples_are_reported_and_left_out():
+    # σ of the FS tooth thickness so large that some samples get pointed teeth
+    r = swgjax.tolerance_study(SEED, swgjax.Tolerances(thickness_flex=0.25), 16, seed=0, method="linear:tip")
+    assert 0 < len(r.invalid) < 16
+    assert all("is invalid" in reason for _, reason in r.invalid)
+    bad = [i for i, _ in r.invalid]
+    assert not r.valid[bad].any() and np.all(np.isnan(r.min_clearance[bad])) and np.all(r.interfering[bad] == -1)
+    assert np.all(np.isfinite(r.min_clearance[r.valid]))
+    k = int(np.sum(r.interfering[r.valid] > 0))
+    assert r.probability.estimate == k / r.valid.sum()
+
+
+def test_binomial_intervals_against_closed_forms():
+    z = stats.norm.ppf(0.975)
+    for n in (10, 100, 1000):
+        w = T.wilson(0, n)
+        assert w.low == 0 and w.high == pytest.approx(z * z / (n + z * z), rel=1e-12)
+        cp = T.clopper_pearson(0, n)
+        assert cp.low == 0 and cp.high == pytest.approx(1 - 0.025 ** (1 / n), rel=1e-10)
+        cp = T.clopper_pearson(n, n)
+        assert cp.high == 1 and cp.low == pytest.approx(0.025 ** (1 / n), rel=1e-10)
+    w = T.wilson(30, 100)
+    assert w.low < 0.3 < w.high and T.clopper_pearson(30, 100).low < w.low  # exact is wider
+
+
+def test_quantile_interval_covers_the_true_median():
+    rng = np.random.default_rng(0)
+    reps, hits = 2000, 0
+    for _ in range(reps):
+        iv = T.quantile_interval(rng.random(41), 0.5)
+        hits += iv.low <= 0.5 <= iv.high
+    assert hits / reps >= 0.94  # distribution-free: coverage >= 95% up to sampling error
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: swgjax.Tolerances(w0=-1e-3), "w0=-0.001"),
+        (lambda: swgjax.Tolerances(pitch_flex=math.inf), "pitch_flex"),
+        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 0), "samples=0"),
+        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4, confidence=1.0), "confidence"),
+        (lambda: swgjax.tolerance_study(SEED, {"w0": 1e-3}, 4), "Tolerances"),
+        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4, method="exact"), "method"),
+    ],
+)
+def test_bad_input(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
