@@ -76,12 +76,12 @@ def test_second_step_does_not_recompile():
 
 
 def test_same_config_and_seed_give_the_same_result():
-    settings = Settings(steps=5, starts=3, seed=7)
+    settings = Settings(steps=5, starts=16, seed=7)  # the batch shape of the multi-start test: no new compile
     a = optimize(CONFIG.space, CONFIG.objective, settings, progress=False)
     b = optimize(CONFIG.space, CONFIG.objective, settings, progress=False)
     np.testing.assert_array_equal(a.runs.start, b.runs.start)
     np.testing.assert_array_equal(a.runs.x, b.runs.x)
-    c = optimize(CONFIG.space, CONFIG.objective, Settings(steps=5, starts=3, seed=8), progress=False)
+    c = optimize(CONFIG.space, CONFIG.objective, Settings(steps=5, starts=16, seed=8), progress=False)
     assert not np.array_equal(a.runs.start[1:], c.runs.start[1:])
 
 
