@@ -60,28 +60,34 @@ def test_consistent_offsets_equal_a_shifted_tooth():
 
 
 def test_cs_offset_opens_the_plus_flank_and_closes_the_minus_flank():
-    zero, moved = _row()(_inputs(0.0, 0.0)), _row()(_inputs(0.0, 1e-4))
-    both = np.isfinite(zero["j_plus"]) & np.isfinite(moved["j_plus"])
-    _, _, sign = T.full_circle(SEED)
-    d_plus = (moved["j_plus"] - zero["j_plus"])[both] * sign[both]
-    assert np.all(d_plus > 0)  # physical + flank opens where the space moves toward +φ
-    both = np.isfinite(zero["j_minus"]) & np.isfinite(moved["j_minus"])
-    assert np.all((moved["j_minus"] - zero["j_minus"])[both] * sign[both] < 0)
+    """Moving every CS space by ζ toward +φ changes g_± by ±r_P ζ, r_P in [r_a2, r_f2]."""
+    zeta = 1e-4
+    zero, moved = _row()(_inputs(0.0, 0.0)), _row()(_inputs(0.0, zeta))
+    g = swgjax.geometry(SEED)
+    for key, side in (("j_plus", 1), ("j_minus", -1)):
+        both = np.isfinite(zero[key]) & np.isfinite(moved[key])
+        rate = side * (moved[key] - zero[key])[both] / zeta  # = r_P of the minimum point, mm
+        assert both.sum() > 100 and np.all((rate >= g.ra2 - 1e-6) & (rate <= g.rf2 + 1e-6)), key
 
 
 def test_w0_only_study_agrees_with_a_sweep_of_the_same_designs():
     r = swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=0.01), 12, seed=4)
-    s = swgjax.sweep({"deformation": SEED.deformation + r.deviations["w0"] / SEED.module})
+    s = swgjax.sweep({"deformation": SEED.deformation + r.deviations["w0"] / SEED.module}, per_tooth=True)
     np.testing.assert_allclose(r.min_clearance, s.summary["min_clearance"], rtol=0, atol=1e-13)
-    np.testing.assert_array_equal(r.interfering, 4 * s.summary["interfering"])  # 4 quarters
+    t = s.per_tooth
+    bad = (t["engaged_plus"] & (np.nan_to_num(t["j_plus"]) < -1e-9)) | (t["engaged_minus"] & (np.nan_to_num(t["j_minus"]) < -1e-9))
+    copies = np.full(36, 4)
+    copies[[0, -1]] = 2  # the teeth on the major and minor axes occur twice in 140, the others 4 times
+    np.testing.assert_array_equal(r.interfering, bad @ copies)
     assert r.nominal["min_clearance"] == pytest.approx(float(np.nanmin(swgjax.backlash(SEED).j_plus)), abs=1e-13)
 
 
 def test_invalid_samples_are_reported_and_left_out():
-    # σ of the FS tooth thickness so large that some samples get pointed teeth
-    r = swgjax.tolerance_study(SEED, swgjax.Tolerances(thickness_flex=0.25), 16, seed=0, method="linear:tip")
+    # σ of w0 so large that some samples get w0 <= 0
+    r = swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=0.2), 16, seed=0, method="linear:tip")
     assert 0 < len(r.invalid) < 16
-    assert all("is invalid" in reason for _, reason in r.invalid)
+    assert all(reason.startswith("deformation=") for _, reason in r.invalid)
+    assert np.all(r.deviations["w0"][[i for i, _ in r.invalid]] <= -SEED.deformation * SEED.module)
     bad = [i for i, _ in r.invalid]
     assert not r.valid[bad].any() and np.all(np.isnan(r.min_clearance[bad])) and np.all(r.interfering[bad] == -1)
     assert np.all(np.isfinite(r.min_clearance[r.valid]))

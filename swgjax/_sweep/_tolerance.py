@@ -73,7 +73,9 @@ def wilson(k: int, n: int, confidence: float = 0.95) -> Interval:
     p = k / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return Interval(p, float(max(0.0, centre - half)), float(min(1.0, centre + half)))
+    low = 0.0 if k == 0 else float(max(0.0, centre - half))  # exact ends, no round-off
+    high = 1.0 if k == n else float(min(1.0, centre + half))
+    return Interval(p, low, high)
 
 
 def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> Interval:
@@ -161,7 +163,8 @@ class ToleranceResult:
         nominal: the same quantities for zero deviations, as a dict.
         probability: interference probability over valid samples, Wilson interval.
         probability_exact: the same with the Clopper–Pearson interval.
-        mean: mean min clearance with a normal-theory interval (mm).
+        mean: mean min clearance with a normal-theory interval (mm), over the valid
+            samples that have an engaged flank.
         quantiles: ``{q: Interval}`` of the min clearance (order-statistic intervals).
     """
 
@@ -275,17 +278,20 @@ def tolerance_study(
     res["min_clearance"] = np.fmin(res["min_plus"], res["min_minus"])
 
     good = res["min_clearance"][rows]
+    good = good[np.isfinite(good)]  # a sample without any engaged flank has no minimum
     k_bad = int(np.sum(res["interfering"][rows] > 0))
     n_ok = max(len(rows), 1)
-    if len(rows):
+    if len(good):
         z_ = stats.norm.ppf(0.5 + confidence / 2)
         sem = float(np.std(good, ddof=1) / math.sqrt(len(good))) if len(good) > 1 else math.inf
         mean = Interval(float(np.mean(good)), float(np.mean(good) - z_ * sem), float(np.mean(good) + z_ * sem))
         quantiles = {q: quantile_interval(good, q, confidence) for q in QUANTILES}
+    else:
+        mean, quantiles = Interval(math.nan, math.nan, math.nan), {}
+    if len(rows):
         prob, exact = wilson(k_bad, n_ok, confidence), clopper_pearson(k_bad, n_ok, confidence)
     else:
-        nan = Interval(math.nan, math.nan, math.nan)
-        mean, quantiles, prob, exact = nan, {}, nan, nan
+        prob = exact = Interval(math.nan, math.nan, math.nan)
     return ToleranceResult(
         design=design,
         tolerances=tolerances,
