@@ -126,8 +126,8 @@ def checks(design, xp=np) -> list[Check]:
     root_width = 2 * g.rf2 * _profiles.cs_half_angle(g, alpha, g.rf2, xp)
     out.append(
         Check(
-            "shift_circular",
-            design.shift_circular,
+            "clearance",
+            design.clearance,
             root_width > 0,
             "a CS space that stays open to its root (width at r_f2 > 0 mm); lower "
             "addendum or clearance, or raise shift_circular",

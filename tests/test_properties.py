@@ -1,0 +1,69 @@
+"""Property-based checks over the valid design space: values and gradients are finite."""
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import swgjax
+
+# Tooth counts are static (one compilation each), so draw them from a small set.
+GEARS = [(140, 142, 0.2), (100, 104, 0.5)]
+
+
+@st.composite
+def designs(draw):
+    zf, zb, m = draw(st.sampled_from(GEARS))
+    kind = draw(st.sampled_from(["four_roller", "two_roller", "cosine"]))
+    values = dict(
+        module=m,
+        z_flex=zf,
+        z_circular=zb,
+        wave_generator=kind,
+        pressure_angle=math.radians(draw(st.floats(14.5, 30.0))),
+        addendum=draw(st.floats(0.5, 1.2)),
+        clearance=draw(st.floats(0.1, 0.4)),
+        shift_flex=draw(st.floats(-0.3, 0.3)),
+        shift_circular=draw(st.floats(-0.3, 0.3)),
+        deformation=draw(st.floats(0.6, 1.5)),
+        roller_angle=math.radians(draw(st.floats(5.0, 40.0))),
+        rim_thickness=m * draw(st.floats(1.0, 4.0)),
+    )
+    return values
+
+
+def _total(design, method):
+    r = swgjax.backlash(design, method=method, check=False)
+    j = jnp.where(r.engaged_plus, r.j_plus, 0.0) + jnp.where(r.engaged_minus, r.j_minus, 0.0)
+    return jnp.sum(j), r
+
+
+_value_and_grad = jax.jit(jax.value_and_grad(_total, has_aux=True), static_argnums=1)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(values=designs(), method=st.sampled_from(["arclength", "ivanov:softmin"]))
+def test_values_and_gradients_are_finite(values, method):
+    design = swgjax.Design(**values)
+    (total, r), grad = _value_and_grad(design, method)
+    engaged_p, engaged_m = np.asarray(r.engaged_plus), np.asarray(r.engaged_minus)
+    assert np.all(np.isfinite(np.asarray(r.j_plus)[engaged_p]))
+    assert np.all(np.isfinite(np.asarray(r.j_minus)[engaged_m]))
+    assert np.all(np.isnan(np.asarray(r.j_plus)[~engaged_p]))
+    assert np.isfinite(float(total))
+    for name, leaf in zip(swgjax.Design.__dataclass_fields__, jax.tree_util.tree_leaves(grad)):
+        assert np.isfinite(float(leaf)), name
+    for field in ("rho", "phi1", "mu", "overlap", "residual"):
+        assert np.all(np.isfinite(np.asarray(getattr(r, field))))
+
+
+@settings(max_examples=25, deadline=None)
+@given(values=designs())
+def test_newton_residual_over_random_designs(values):
+    design = dataclasses.replace(swgjax.Design(**values))
+    r = swgjax.backlash(design, method="arclength:tip")
+    assert float(jnp.max(r.residual)) <= 1e-12
