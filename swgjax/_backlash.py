@@ -42,6 +42,8 @@ class Backlash(NamedTuple):
     engaged_plus: jax.Array  # the + flank is in radial overlap with the CS
     engaged_minus: jax.Array  # the − flank is in radial overlap with the CS
     overlap: jax.Array  # signed radial overlap depth of the tooth (both flanks), mm
+    overlap_plus: jax.Array  # signed radial overlap depth of the + flank, mm
+    overlap_minus: jax.Array  # signed radial overlap depth of the − flank, mm
     rho: jax.Array  # polar radius of the tooth root point, mm
     phi1: jax.Array  # polar angle of the tooth root point, rad
     mu: jax.Array  # tilt of the tooth axis from the radius vector, rad
@@ -143,19 +145,22 @@ def _backlash(design, phi, tau, *, positioning, metric, flank_samples, solver, c
 
     def one_tooth(p):
         root = position(design, rm, p, positioning, solver)
-        plus = flank_clearance(design, root, p, 1.0, metric, flank_samples, tau)
-        minus = flank_clearance(design, root, p, -1.0, metric, flank_samples, tau)
-        def mask(flank):
-            return jnp.where(flank.engaged, flank.j, jnp.nan) if masked else flank.j
-
+        # both flanks through one traced flank function (half the compile time)
+        both = jax.vmap(lambda side: flank_clearance(design, root, p, side, metric, flank_samples, tau))(
+            jnp.asarray([1.0, -1.0])
+        )
+        engaged = both.engaged
+        j = jnp.where(engaged, both.j, jnp.nan) if masked else both.j
         return Backlash(
             phi=p,
-            j_plus=mask(plus),
-            j_minus=mask(minus),
-            engaged=plus.engaged & minus.engaged,
-            engaged_plus=plus.engaged,
-            engaged_minus=minus.engaged,
-            overlap=jnp.minimum(plus.overlap, minus.overlap),
+            j_plus=j[0],
+            j_minus=j[1],
+            engaged=engaged[0] & engaged[1],
+            engaged_plus=engaged[0],
+            engaged_minus=engaged[1],
+            overlap=jnp.min(both.overlap),
+            overlap_plus=both.overlap[0],
+            overlap_minus=both.overlap[1],
             rho=root.rho,
             phi1=root.phi1,
             mu=root.mu,
