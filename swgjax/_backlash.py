@@ -88,7 +88,8 @@ def backlash(
         design: a :class:`swgjax.Design` (may be traced: works under ``jit``, ``vmap``
             and ``grad``).
         phi: undeformed tooth axis angles, rad, any shape; default the tooth positions
-            0 ≤ φ_k ≤ π/2. Fields are π-periodic; φ < 0 mirrors (j₊ and j₋ swap).
+            0 ≤ φ_k ≤ π/2. The backlash is π-periodic in φ (φ is reduced into
+            [−π/2, π/2] first) and φ → −φ mirrors it (j₊ and j₋ swap).
         method: a preset (``ivanov``, ``shen``, ``displacement``, ``arclength``) or
             ``"POSITIONING:METRIC"``, e.g. ``"arclength:tip"``.
         flank_samples: samples along the flank window for ``min`` and ``softmin``
@@ -144,9 +145,12 @@ def _backlash(design, phi, tau, *, positioning, metric, flank_samples, solver, c
     rm = geometry(design).rm
 
     def one_tooth(p):
-        root = position(design, rm, p, positioning, solver)
+        # Double symmetry with z_b − z_f even: the tooth at φ + π meets the same
+        # configuration (its CS space shifted by whole CS pitches), so reduce φ first.
+        q = p - math.pi * jnp.round(p / math.pi)
+        root = position(design, rm, q, positioning, solver)
         # both flanks through one traced flank function (half the compile time)
-        both = jax.vmap(lambda side: flank_clearance(design, root, p, side, metric, flank_samples, tau))(
+        both = jax.vmap(lambda side: flank_clearance(design, root, q, side, metric, flank_samples, tau))(
             jnp.asarray([1.0, -1.0])
         )
         engaged = both.engaged

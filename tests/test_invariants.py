@@ -81,6 +81,17 @@ def test_mirror_swaps_flanks(method):
     np.testing.assert_allclose(a.phi1, -b.phi1, atol=1e-15)
 
 
+def test_backlash_is_pi_periodic_and_mirrored_about_the_minor_axis():
+    d = swgjax.seed_design()
+    phi = jnp.asarray([0.05, 0.3, 0.9, 1.2])
+    a = swgjax.backlash(d, phi)
+    b = swgjax.backlash(d, phi + math.pi)
+    c = swgjax.backlash(d, math.pi - phi)
+    np.testing.assert_allclose(b.j_plus, a.j_plus, atol=1e-12)
+    np.testing.assert_allclose(c.j_plus, a.j_minus, atol=1e-12)
+    np.testing.assert_array_equal(np.asarray(b.phi), np.asarray(phi + math.pi))
+
+
 def test_positionings_agree_to_second_order_in_w0():
     """All positionings differ by O(w0²): halving w0 quarters the spread."""
     spreads = []
