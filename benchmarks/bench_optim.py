@@ -56,5 +56,5 @@ print(f"{'scipy L-BFGS-B + FD, numpy':28} {t_scipy:10.2f} {ref.fun:14.8g} {ref.n
 print(f"compile time ~ {t_first - t_steady:.1f} s; steady-state speed-up vs scipy: {t_scipy / t_steady:.1f}x; "
       f"first-run ratio (incl. compile): {t_scipy / t_first:.2f}x")
 print(f"objective: optim {res.objective:.10g} (reference objective at optim's x: {f_jax_ref:.10g}), scipy {ref.fun:.10g}; "
-      f"ratio scipy/optim {ref.fun / res.objective:.4f}")
+      f"scipy - optim = {ref.fun - res.objective:.3g} (lower is better; the objective may be negative)")
 print("optim x:", np.round(res.x, 6), " scipy x:", np.round(ref.x, 6), " scipy message:", ref.message)

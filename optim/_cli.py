@@ -115,7 +115,8 @@ def plot(result: Result, before: Check, after: Check, path) -> None:
         ax.grid(alpha=0.3)
         ax.legend()
     steps = np.arange(1, len(result.history["objective"]) + 1)
-    axes[2].semilogy(steps, result.history["objective"], label="objective")
+    gap = np.asarray(result.history["objective"]) - result.objective  # ≥ 0; the objective may be < 0
+    axes[2].semilogy(steps[gap > 0], gap[gap > 0], label="objective − final")
     axes[2].semilogy(steps, result.history["grad_norm"], label="‖∇u f‖")
     axes[2].set(xlabel="step", title="convergence")
     axes[2].grid(alpha=0.3)
@@ -158,7 +159,11 @@ def run(args) -> int:
     )
     if len(result.runs.objective) > 1:
         o = result.runs.objective
-        print(f"multi-start ({len(o)} starts): best {np.min(o):.6g} (start {result.best}), median {np.median(o):.6g}, worst {np.max(o):.6g}")
+        same = int(np.sum(o <= np.min(o) + 1e-6 * max(abs(np.min(o)), 1.0)))
+        print(
+            f"multi-start ({len(o)} starts): best {np.min(o):.8g} (start {result.best}), median {np.median(o):.8g}, "
+            f"worst {np.max(o):.8g}; {same} of {len(o)} within 1e-6 of the best"
+        )
     print()
     print("per-tooth clearance by the hard min metric (256 flank samples):")
     print(format_check("before", before))

@@ -17,6 +17,7 @@ Example (every table and key is optional; the values shown are the defaults)::
     uniformity = 1.0
     interference = 10.0
     engagement = 1.0
+    contact = 1.0
 
     [optimizer]
     name = "lbfgs"          # or "adam"

@@ -160,7 +160,7 @@ def run(drv: Driver, u0, settings: Settings, progress: bool | None = None) -> tu
     show = sys.stderr.isatty() if progress is None else progress
     bar = None
     if show:
-        from tqdm.auto import tqdm
+        from tqdm import tqdm
 
         bar = tqdm(total=settings.steps, desc=f"optimize ({settings.name})", unit="step", leave=False)
     objective, grad_norm, iterates = [], [], []

@@ -14,7 +14,8 @@ Z = {k : φ_k ≤ φ_Z} of teeth that must carry the load, the terms are
 where S(t) = t³(10 − 15t + 6t²) clipped to [0, 1] (C², exactly 0 and 1 outside [0, 1]),
 H(x) = (ε·softplus(x/ε))² is a smooth squared hinge of width ε and σ is the logistic
 function. The objective is Σ weight·term; the default is uniformity + interference on
-``arclength:softmin`` with the engagement guard.
+``arclength:softmin`` with the two anti-gaming terms: the engagement guard of the zone and
+the contact reward.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import swgjax
 from ._teeth import UM, Teeth, teeth
 
 TERMS = ("uniformity", "interference", "engagement", "mean", "play", "stress", "contact")
-DEFAULT_WEIGHTS = {"uniformity": 1.0, "interference": 10.0, "engagement": 1.0}
+DEFAULT_WEIGHTS = {"uniformity": 1.0, "interference": 10.0, "engagement": 1.0, "contact": 1.0}
 
 
 @dataclasses.dataclass(frozen=True)

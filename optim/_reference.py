@@ -56,9 +56,9 @@ def reference_teeth(params: dict, objective: Objective):
 
 
 def reference_objective(params: dict, objective: Objective = Objective()) -> float:
-    """uniformity + interference + engagement (the default terms) of ``params``, numpy."""
+    """uniformity + interference + engagement + contact (the default terms), numpy."""
     weights = dict(objective.weights)
-    if set(weights) - {"uniformity", "interference", "engagement"}:
+    if set(weights) - {"uniformity", "interference", "engagement", "contact"}:
         raise ValueError("the reference objective implements the default terms only")
     phi, jp, jm, op, om = reference_teeth(params, objective)
     eps, delta = objective.softness * 1e3, objective.engage_width * 1e3
@@ -73,5 +73,6 @@ def reference_objective(params: dict, objective: Objective = Objective()) -> flo
             + _smooth_step((om + delta) / delta) * _hinge(objective.j_min * 1e3 - jm, eps)
         ),
         "engagement": np.sum(zone * _hinge(objective.engage_depth * 1e3 - overlap, eps)),
+        "contact": -np.sum(_smooth_step(overlap / delta) * special.expit(jp / eps) * special.expit((objective.contact_threshold * 1e3 - jp) / eps)),
     }
     return float(sum(weights.get(n, 0.0) * v for n, v in terms.items()))

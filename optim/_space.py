@@ -89,17 +89,19 @@ class Space:
         lo, hi = np.asarray(self.lower), np.asarray(self.upper)
         x = np.asarray(x, dtype=float)
         t = (x - lo) / (hi - lo)
-        if not np.all((t > 0) & (t < 1)):
-            bad = [f"{n}={v:.6g} (bounds [{a:g}, {b:g}])" for n, v, a, b, tt in zip(self.names, x.reshape(-1, self.size)[0], lo, hi, t.reshape(-1, self.size)[0]) if not 0 < tt < 1]
-            raise ValueError("the start lies outside the open bounds: " + ", ".join(bad or ["(a batch element)"]))
+        outside = ~((t > 0) & (t < 1))
+        if outside.any():
+            i = int(np.argwhere(outside)[0][-1])
+            value = x[tuple(np.argwhere(outside)[0])]
+            raise ValueError(f"start {self.names[i]}={value:.6g} is invalid: allowed is strictly inside its bounds ({lo[i]:g}, {hi[i]:g})")
         return np.log(t) - np.log1p(-t)
 
 
 def make_space(base: swgjax.Design, bounds: dict | None = None) -> Space:
     """A validated :class:`Space` over ``base`` with ``bounds`` {name: (lo, hi)} (TOML units).
 
-    Raises ``ValueError`` for an unknown variable, non-finite or inverted bounds, a base
-    design outside its bounds, or bounds that reach outside the valid design space.
+    Raises ``ValueError`` for an unknown variable, non-finite or inverted bounds, or bounds
+    that reach outside the valid design space.
     """
     bounds = dict(DEFAULT_BOUNDS if bounds is None else bounds)
     if not bounds:

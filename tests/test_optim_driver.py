@@ -32,7 +32,7 @@ def test_seed_result_meets_the_targets(seed_run, checks):
     assert after.interference_free  # hard min metric, 256 flank samples, every engaged tooth
     assert after.min_plus >= 0 and after.min_minus >= 0
     assert seed_run.terms["uniformity"] * 5 <= seed_run.initial_terms["uniformity"]
-    assert after.within_5um >= before.within_5um
+    assert after.within_5um >= 2 * before.within_5um  # the aim: twice the seed's 7
     zone = after.backlash.phi <= math.radians(60) + 1e-12
     assert np.all(after.backlash.engaged[zone])  # the working zone stayed engaged
 
@@ -49,8 +49,9 @@ def test_hard_check_agrees_with_the_numpy_reference(seed_run, checks):
 
 def test_result_is_a_stationary_point(seed_run):
     assert seed_run.reason in ("gradient norm", "relative change")
-    assert seed_run.projected_grad_norm < 1e-4 * abs(seed_run.initial_objective) / 1e5
-    assert not seed_run.active_bounds
+    # In scaled variables t ∈ [0, 1]; the seed's gradient norm there is ~1e6.
+    assert seed_run.projected_grad_norm < 1e-3
+    assert set(seed_run.active_bounds) <= {"roller_angle_deg"}  # β may sit at 40° (reported)
     h = seed_run.history
     assert len(h["objective"]) == seed_run.steps and set(h["params"]) == set(CONFIG.space.names)
     assert h["objective"][-1] == pytest.approx(seed_run.objective, rel=1e-12)
@@ -61,7 +62,7 @@ def test_multistart_from_16_random_starts_finds_the_same_or_better(seed_run):
     points = lo + (hi - lo) * np.random.default_rng(1).uniform(0.02, 0.98, (16, 4))
     multi = optimize(*CONFIG, start_points=points, progress=False)
     assert len(multi.runs.objective) == 16
-    assert multi.objective <= seed_run.objective * (1 + 1e-6)
+    assert multi.objective <= seed_run.objective + 1e-6 * abs(seed_run.objective)
     assert multi.runs.objective[multi.best] == multi.objective == np.min(multi.runs.objective)
 
 
@@ -86,7 +87,8 @@ def test_same_config_and_seed_give_the_same_result():
 
 
 def test_adam_decreases_the_objective():
-    r = optimize(CONFIG.space, CONFIG.objective, Settings(name="adam", steps=50, learning_rate=0.05), progress=False)
+    tip = Objective(method="arclength:tip")  # cheaper to compile; the driver is the subject here
+    r = optimize(CONFIG.space, tip, Settings(name="adam", steps=50, learning_rate=0.05), progress=False)
     assert r.objective < r.initial_objective / 10 and r.steps == 50 and r.reason == "max steps"
 
 
@@ -105,7 +107,9 @@ def test_cli_writes_json_toml_and_plot(tmp_path, capsys):
     final = swgjax.load_design(out)
     assert swgjax.design_to_dict(final) == payload["final"]["design"]
     assert main(["compare", "--design", str(out), "--method", "arclength"]) == 0
-    assert payload["initial"]["objective"] == pytest.approx(float(objective_terms(swgjax.seed_design())["uniformity"]) + 10 * float(objective_terms(swgjax.seed_design())["interference"]), rel=1e-9)
+    terms = {k: float(v) for k, v in objective_terms(swgjax.seed_design()).items()}
+    expected = terms["uniformity"] + 10 * terms["interference"] + terms["engagement"] + terms["contact"]
+    assert payload["initial"]["objective"] == pytest.approx(expected, rel=1e-9)
 
 
 def test_cli_bad_config_is_a_clear_error(tmp_path, capsys):

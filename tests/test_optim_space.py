@@ -98,3 +98,8 @@ def test_config_file_roundtrip_and_file_errors(tmp_path):
     path.write_text("[optimizer]\nsteps = -3\n")
     with pytest.raises(ValueError, match=r"study.toml: steps=-3 is invalid"):
         load_config(path)
+
+
+def test_a_start_on_or_outside_the_bounds_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"start roller_angle_deg=40 is invalid: allowed is strictly inside its bounds \(10, 40\)"):
+        SPACE.from_box(np.array([1.0, 40.0, 1.0, 20.0]))
