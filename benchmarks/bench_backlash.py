@@ -121,6 +121,7 @@ def time_jax(fn, design, repeats, chunk=0):
         t = time.perf_counter()
         jax.block_until_ready(compiled(design))
         times.append(time.perf_counter() - t)
+    print(f"    ({len(times)} steady calls: {min(times):.4f} .. {max(times):.4f} s)")
     return compile_s, statistics.median(times), out
 
 
