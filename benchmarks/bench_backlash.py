@@ -177,6 +177,9 @@ VARIANTS = {
     "arclength:tip": dict(method="arclength:tip"),
     "displacement:min": dict(method="displacement:min"),
     "arclength:min flank_samples=16": dict(method="arclength:min", flank_samples=16),
+    "arclength:min newton_iterations=3 quadrature_nodes=12": dict(
+        method="arclength:min", newton_iterations=3, quadrature_nodes=12
+    ),
 }
 """Variants timed by ``--variants``: where the gradient's cost goes."""
 
