@@ -21,8 +21,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 BOUNDS = {"deformation": (0.8, 1.3), "addendum": (0.6, 1.2), "pressure_angle": (0.26, 0.45), "roller_angle": (0.17, 0.70)}
 
@@ -67,10 +65,10 @@ def child(args) -> None:
 
     n, chunk = args.n, args.chunk
     v = designs(n)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = swgjax.sweep(v, method="arclength", chunk_size=chunk)
-    total = time.perf_counter() - t0
-    out = dict(devices=jax.device_count(), n=n, chunk=chunk, total=total, valid=int(r.valid.sum()))
+    total, cpu = time.perf_counter() - t0, time.process_time() - c0
+    out = dict(devices=jax.device_count(), n=n, chunk=chunk, total=total, cpu=cpu, valid=int(r.valid.sum()))
     if args.steady:
         steady, _ = timed(lambda: swgjax.sweep(designs(n, seed=1), method="arclength", chunk_size=chunk))
         out["steady"] = steady
@@ -111,10 +109,17 @@ def reference_throughput(n: int) -> float:
 
 def scale(n=100_000, chunk=4096) -> None:
     print(f"\n## Scale target: {n:,} designs x 36 teeth, arclength preset, summaries only\n")
-    print("| devices | total incl. compile [s] | steady [s] | process wall [s] | peak RSS [GB] |\n|---|---|---|---|---|")
+    print("CPU time is that of the sweep process (all threads); on a shared machine, CPU / devices")
+    print("is the wall time the sweep needs when its cores are free.\n")
+    print("| devices | sweep wall incl. compile [s] | sweep CPU [s] | CPU / devices [s] | process wall [s] | peak RSS [GB] | load avg |")
+    print("|---|---|---|---|---|---|---|")
     for d in (2, 1):
         r = spawn(n, chunk, cpu_devices=d, steady=False)
-        print(f"| {d} (jax_num_cpu_devices) | {r['total']:.1f} | - | {r['process_wall']:.1f} | {r['peak_rss_gb']:.2f} |", flush=True)
+        print(
+            f"| {d} (jax_num_cpu_devices) | {r['total']:.1f} | {r['cpu']:.1f} | {r['cpu'] / d:.1f} | "
+            f"{r['process_wall']:.1f} | {r['peak_rss_gb']:.2f} | {os.getloadavg()[0]:.1f} |",
+            flush=True,
+        )
 
 
 def main() -> None:

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import importlib
 import math
+import os
+import sys
 import tomllib
 from pathlib import Path
 
@@ -87,14 +89,23 @@ def _common(p) -> None:
 
 
 def _set_cpu_devices(n) -> None:
+    """Make ``n`` CPU devices visible: XLA reads the device count once, when JAX starts
+    (``import swgjax`` already starts it), so the command re-executes itself with
+    ``XLA_FLAGS=--xla_force_host_platform_device_count=n`` unless that is already so."""
     if n is None:
         return
     if n < 1:
         raise ValueError(f"--cpu-devices={n} is invalid: allowed is an integer >= 1")
-    try:
-        jax.config.update("jax_num_cpu_devices", n)
-    except RuntimeError as e:
-        raise ValueError(f"--cpu-devices={n} cannot be applied: {e}") from None
+    if jax.default_backend() == "cpu" and jax.device_count() == n:
+        return
+    if os.environ.get(_REEXEC) or jax.default_backend() != "cpu":
+        raise ValueError(f"--cpu-devices={n} cannot be applied: JAX sees {jax.device_count()} {jax.default_backend()} device(s)")
+    flags = os.environ.get("XLA_FLAGS", "")
+    env = dict(os.environ, XLA_FLAGS=f"{flags} --xla_force_host_platform_device_count={n}".strip(), **{_REEXEC: "1"})
+    os.execve(sys.executable, [sys.executable, "-m", "swgjax", *sys.argv[1:]], env)
+
+
+_REEXEC = "SWGJAX_CPU_DEVICES_SET"
 
 
 def _callable(spec: str):

@@ -51,10 +51,15 @@ def compiled(row_fn: Callable, sharding: NamedSharding):
 
 
 def chunk_rows(n: int, chunk_size, n_devices: int) -> int:
-    """Rows per chunk: ``min(chunk_size, n)`` rounded up to a multiple of the device count."""
+    """Rows per chunk: ``chunk_size``, or for a smaller batch the next power of two ≥ n,
+    rounded up to a multiple of the device count.
+
+    Batches of different sizes (e.g. with different numbers of invalid designs skipped)
+    thus share at most log2(chunk_size) + 1 compiled shapes.
+    """
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
         raise ValueError(f"chunk_size={chunk_size!r} is invalid: allowed is an integer >= 1")
-    rows = min(int(chunk_size), max(n, 1))
+    rows = min(int(chunk_size), 1 << max(n - 1, 0).bit_length())
     return n_devices * math.ceil(rows / n_devices)
 
 
@@ -85,8 +90,8 @@ def batch_map(
         row_fn: a pure function of one row ``{name: array}`` returning ``{name: array}``;
             it must be hashable and stable between calls for the compile cache to hit.
         inputs: arrays with a common leading (batch) length n ≥ 1.
-        chunk_size: rows per compiled call (rounded up to a multiple of the device count).
-            The last chunk is padded with copies of row 0, whose results are dropped.
+        chunk_size: rows per compiled call (see :func:`chunk_rows`). The last chunk is
+            padded with copies of row 0, whose results are dropped.
         devices: JAX devices to shard over (default: all).
         progress: show a tqdm progress bar over chunks.
 

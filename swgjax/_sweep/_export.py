@@ -88,12 +88,15 @@ def binned_mean(x, y, z, x_edges, y_edges) -> np.ndarray:
         return np.where(count > 0, total / count, np.nan)
 
 
-def heatmap_figure(result, x: str, y: str, bins: int = 24) -> Figure:
+def heatmap_figure(result, x: str, y: str, bins: int | None = None) -> Figure:
     """Min clearance (µm) and interference fraction over variables x and y.
 
     Each cell shows the mean over the valid designs that fall in it (for a grid over x and
-    y alone, exactly one design). Cells without a valid design are blank.
+    y alone, exactly one design). Cells without a valid design are blank. Scattered samples
+    get ``bins`` cells per axis (default √n / 2, between 4 and 24: about 4 designs a cell).
     """
+    n = len(result.valid)
+    bins = bins or int(np.clip(round(math.sqrt(n) / 2), 4, 24))
     for name in (x, y):
         if name not in result.values:
             raise ValueError(f"heatmap variable {name!r} is not swept: allowed are {', '.join(result.values)}")
@@ -138,7 +141,8 @@ def pareto_figure(result, uniformity: str = "spread_plus") -> Figure:
     """Uniformity (lower is better) against min clearance (higher is better), front marked."""
     if uniformity not in result.summary:
         raise ValueError(f"uniformity={uniformity!r} is not a summary field: allowed are {', '.join(result.summary)}")
-    u = result.summary[uniformity]
+    spread = uniformity in ("spread_plus", "spread_minus")
+    u = result.summary[uniformity] * (UM if spread else 1.0)
     c = result.summary["min_clearance"] * UM
     front = pareto_front(u, c)
     fig = Figure(figsize=(6.5, 4.8), layout="constrained")
@@ -146,7 +150,7 @@ def pareto_figure(result, uniformity: str = "spread_plus") -> Figure:
     ax.scatter(c, u, s=6, c="0.6", label="designs")
     ax.plot(c[front], u[front], "o-", color="C3", ms=4, label=f"Pareto front ({len(front)})")
     ax.axvline(0.0, color="k", lw=0.8, ls=":")
-    ax.set(xlabel="min clearance, both flanks [µm]", ylabel=uniformity, title=f"{result.method}: uniformity vs clearance")
+    ax.set(xlabel="min clearance, both flanks [µm]", ylabel=f"{uniformity} [µm]" if spread else uniformity, title=f"{result.method}: uniformity vs clearance")
     ax.legend()
     return fig
 

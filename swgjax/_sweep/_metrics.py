@@ -12,6 +12,27 @@ import jax.numpy as jnp
 
 from .._summary import CONTACT_TOL, flank_summary
 
+FIELDS = (
+    "min_plus",
+    "min_minus",
+    "min_clearance",
+    "argmin_phi_plus",
+    "argmin_phi_minus",
+    "interfering_plus",
+    "interfering_minus",
+    "within_1um_plus",
+    "within_1um_minus",
+    "within_5um_plus",
+    "within_5um_minus",
+    "engaged",
+    "interfering",
+    "interference_fraction",
+    "total_play",
+    "spread_plus",
+    "spread_minus",
+)
+"""The built-in summary fields, in the order files list them."""
+
 INT_FIELDS = (
     "interfering_plus",
     "interfering_minus",

@@ -14,7 +14,7 @@ from .._design import Design, seed_design
 from . import _export
 from ._batch import all_leaves, checked_values, invalid_designs, static_fields, traced_design
 from ._evaluate import batch_map
-from ._metrics import INT_FIELDS, summarize
+from ._metrics import FIELDS, INT_FIELDS, summarize
 
 PER_TOOTH_FIELDS = ("j_plus", "j_minus", "engaged_plus", "engaged_minus")
 
@@ -147,7 +147,9 @@ def sweep(
             desc="sweep",
         )
     summary, teeth = {}, {}
-    for name, s in shapes.items():
+    order = [*FIELDS, *(metrics or {}), *(PER_TOOTH_FIELDS if per_tooth else ())]
+    for name in order:
+        s = shapes[name]
         fill = False if s.dtype == bool else (-1 if name in INT_FIELDS else np.nan)
         full = np.full((n,) + s.shape, fill, s.dtype)
         if rows.size:
