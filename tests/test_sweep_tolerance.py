@@ -126,6 +126,8 @@ def test_quantile_interval_covers_the_true_median():
         (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4, confidence=1.0), "confidence"),
         (lambda: swgjax.tolerance_study(SEED, {"w0": 1e-3}, 4), "Tolerances"),
         (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4, method="exact"), "method"),
+        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4, backlash_options={"flank_samples": 1}), "flank_samples"),
+        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4, backlash_options={"check": False}), "allowed are"),
     ],
 )
 def test_bad_input(call, match):

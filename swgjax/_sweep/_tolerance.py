@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy import stats
 
-from .._backlash import parse_method
+from .._backlash import backlash, parse_method
 from .._clearance import flank_clearance
 from .._design import Design
 from .._geometry import geometry
@@ -232,6 +232,7 @@ def tolerance_study(
     unknown = set(options) - {"flank_samples", "tau", "newton_iterations", "quadrature_nodes"}
     if unknown:
         raise ValueError(f"backlash_options {sorted(unknown)}: allowed are flank_samples, tau, newton_iterations, quadrature_nodes")
+    jax.eval_shape(lambda: backlash(design, [0.0], method=method, **options))  # their values, now
 
     n, z = int(samples), design.z_flex
     geom = geometry(design, np)
