@@ -109,7 +109,7 @@ class _Flank:
     def gap(self, r_local):
         return gap(self.geom, self.design.pressure_angle, *self.point(r_local), self.phi_b, self.side)[0]
 
-    def local_radius_at(self, target, iterations: int = 6):
+    def local_radius_at(self, target, iterations: int = 4):
         """Local radius in [r_ff1, r_a1] whose deformed radius is ``target`` (clipped).
 
         Newton runs without gradients; one final differentiable step makes the gradient

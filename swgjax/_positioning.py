@@ -38,9 +38,12 @@ class Root(NamedTuple):
 class Solver(NamedTuple):
     """Settings of the arc-length root solve (static)."""
 
-    newton_iterations: int = 6  # fixed Newton steps from φ_1⁰ = φ + v/r_m
-    quadrature_nodes: int = 24  # Gauss–Legendre nodes per smooth piece of A
+    newton_iterations: int = 4  # fixed Newton steps from φ_1⁰ = φ + v/r_m
+    quadrature_nodes: int = 16  # Gauss–Legendre nodes per smooth piece of A
     implicit: bool = True  # gradients by the implicit function theorem (else unrolled)
+
+
+_STEP_NODES = 4  # Gauss–Legendre nodes for the arc length over one Newton step
 
 
 @functools.lru_cache(maxsize=None)
@@ -80,15 +83,21 @@ def arc_length(design, rm, phi1, nodes: int):
 def _arclength_phi1(design, rm, phi, solver: Solver):
     """φ_1 with A(φ_1) = r_m φ by fixed-iteration Newton; returns (φ_1, residual)."""
     v = displacement(design, phi).v
+    speed = functools.partial(_speed, design, rm)
 
     def residual_fn(phi1):
         return arc_length(design, rm, phi1, solver.quadrature_nodes) - rm * phi
 
     def newton(f, x0):
-        def step(_, x):
-            return x - f(x) / _speed(design, rm, x)
+        # The full quadrature runs once, at x0; each step then adds the arc length over
+        # the (tiny) step, A(x_{k+1}) = A(x_k) + ∫_{x_k}^{x_{k+1}}, by a short rule that
+        # is exact to round-off there. The reported residual is the full one.
+        def step(_, state):
+            x, fx = state
+            x_new = x - fx / _speed(design, rm, x)
+            return x_new, fx + _integrate(speed, x, x_new, _STEP_NODES)
 
-        return jax.lax.fori_loop(0, solver.newton_iterations, step, x0)
+        return jax.lax.fori_loop(0, solver.newton_iterations, step, (x0, f(x0)))[0]
 
     x0 = phi + v / rm
     if solver.implicit:
