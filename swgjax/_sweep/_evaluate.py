@@ -9,10 +9,10 @@ multi-host cluster where every process runs this same code on the same host data
 shards run in parallel. One chunk is computed while the previous one is copied back, so
 at most two chunks of inputs and outputs live on the devices at a time.
 
-Rows go through ``lax.map`` (a compiled loop) rather than ``vmap``: it is exact against
-one-by-one evaluation and faster on CPU (a small per-design working set), whereas
-``jit(vmap)`` over designs was measured to change the ``min`` metric by up to 59 µm
-(see docs/sweep.md).
+Rows go through ``lax.map`` (a compiled loop) rather than ``vmap``: each design runs the
+unbatched graph, so results are bitwise independent of batch and chunk size, and a defect
+that only shows in batched code (``jit(vmap)`` once got the ``min`` metric up to 59 µm
+wrong, see docs/sweep.md) cannot reach a sweep. On CPU it is as fast as ``vmap``.
 """
 
 from __future__ import annotations
