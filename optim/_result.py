@@ -35,7 +35,7 @@ class Result:
         initial_objective, objective: the objective there.
         initial_terms, terms: {term: value} there (µm-based units, see docs/optim.md).
         history: {"objective": (k,), "grad_norm": (k,), "params": {name: (k,)}} of the
-            best start, one entry per step (the iterate before that step).
+            best start, one entry per step (the iterate after that step).
         steps, reason: steps taken and why the loop stopped (``optim.REASONS``).
         gradient: ∂f/∂x at the result (per TOML unit of each variable).
         projected_grad_norm: ‖P(∂f/∂t)‖ with t = (x − lo)/(hi − lo) ∈ [0, 1] the scaled
