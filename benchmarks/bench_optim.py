@@ -5,7 +5,6 @@ on the numpy/scipy reference objective (tests/reference), same objective, bounds
 Run: python benchmarks/bench_optim.py
 """
 
-import math
 import os
 import sys
 import time

@@ -141,7 +141,6 @@ def main() -> None:
     import jax
 
     print(f"\nJAX {jax.__version__}, {jax.device_count()} device(s) in this process\n")
-    big = 10_000 if args.quick else 100_000
     print("## Batch size (arclength, chunk 4096, 1 device)\n")
     print(HEADER)
     sizes = [1, 10, 100, 1000, 10_000] + ([] if args.quick else [100_000])

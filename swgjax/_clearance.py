@@ -93,6 +93,11 @@ def place(root: Root, rm, x_l, y_l):
     return x, y
 
 
+def _value_and_derivative(fn, x):
+    """(f(x), f′(x)) of a scalar function by forward mode (cheaper here than reverse)."""
+    return jax.jvp(fn, (x,), (jnp.ones_like(x),))
+
+
 class _Flank:
     """The deformed FS flank of one side of one tooth, as a function of local radius."""
 
@@ -118,7 +123,7 @@ class _Flank:
         lo, hi = self.geom.rff1, self.geom.ra1
 
         def step(_, r):
-            f, df = jax.value_and_grad(lambda s: self.radius(s) - target)(r)
+            f, df = _value_and_derivative(lambda s: self.radius(s) - target, r)
             return jnp.clip(r - f / df, lo, hi)
 
         guess = jnp.clip(target - (self.root.rho - self.geom.rm), lo, hi)
@@ -137,12 +142,12 @@ def _refine_minimum(flank: _Flank, r, g):
     n = r.shape[0]
     lo = r[jnp.maximum(k - 1, 0)]
     hi = r[jnp.minimum(k + 1, n - 1)]
-    dg = jax.grad(flank.gap)
-    d2g = jax.grad(dg)
+    def slope(x):
+        return _value_and_derivative(flank.gap, x)[1]
 
     def step(_, x):
-        curvature = d2g(x)
-        newton = x - dg(x) / jnp.where(curvature > 0, curvature, 1.0)
+        dg, curvature = _value_and_derivative(slope, x)
+        newton = x - dg / jnp.where(curvature > 0, curvature, 1.0)
         return jnp.clip(jnp.where(curvature > 0, newton, x), lo, hi)
 
     x = jax.lax.stop_gradient(jax.lax.fori_loop(0, 4, step, r[k]))

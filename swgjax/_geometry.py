@@ -28,7 +28,7 @@ class Geometry(NamedTuple):
     w0: jax.Array  # radial deformation w0*·m
 
 
-def geometry(design: Design, xp=jnp) -> Geometry:
+def geometry(design, xp=jnp) -> Geometry:
     """Derived radii of ``design`` (formulation §1). ``xp`` is ``jax.numpy`` or ``numpy``."""
     m = design.module
     ha, c = design.addendum, design.clearance

@@ -1,12 +1,11 @@
 """Property-based checks over the valid design space: values and gradients are finite."""
 
-import dataclasses
 import math
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import swgjax
@@ -17,6 +16,7 @@ GEARS = [(140, 142, 0.2), (100, 104, 0.5)]
 
 @st.composite
 def designs(draw):
+    """Valid designs over the whole design space (invalid draws are rejected)."""
     zf, zb, m = draw(st.sampled_from(GEARS))
     kind = draw(st.sampled_from(["four_roller", "two_roller", "cosine"]))
     values = dict(
@@ -33,7 +33,10 @@ def designs(draw):
         roller_angle=math.radians(draw(st.floats(5.0, 40.0))),
         rim_thickness=m * draw(st.floats(1.0, 4.0)),
     )
-    return values
+    try:
+        return swgjax.Design(**values)
+    except ValueError:  # outside the valid design space (e.g. a CS space that closes)
+        assume(False)
 
 
 def _total(design, method):
@@ -46,9 +49,8 @@ _value_and_grad = jax.jit(jax.value_and_grad(_total, has_aux=True), static_argnu
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(values=designs(), method=st.sampled_from(["arclength", "ivanov:softmin"]))
-def test_values_and_gradients_are_finite(values, method):
-    design = swgjax.Design(**values)
+@given(design=designs(), method=st.sampled_from(["arclength", "ivanov:softmin"]))
+def test_values_and_gradients_are_finite(design, method):
     (total, r), grad = _value_and_grad(design, method)
     engaged_p, engaged_m = np.asarray(r.engaged_plus), np.asarray(r.engaged_minus)
     assert np.all(np.isfinite(np.asarray(r.j_plus)[engaged_p]))
@@ -62,8 +64,7 @@ def test_values_and_gradients_are_finite(values, method):
 
 
 @settings(max_examples=25, deadline=None)
-@given(values=designs())
-def test_newton_residual_over_random_designs(values):
-    design = dataclasses.replace(swgjax.Design(**values))
+@given(design=designs())
+def test_newton_residual_over_random_designs(design):
     r = swgjax.backlash(design, method="arclength:tip")
     assert float(jnp.max(r.residual)) <= 1e-12

@@ -18,6 +18,8 @@ the nonlinear case as well (the usual 2D SVK; the thickness change is not modell
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -49,20 +51,28 @@ def shape_grad(xi, eta):
     return _shape_grad(jnp.array([xi, eta]))
 
 
-N_GAUSS = np.asarray(jax.vmap(shape)(GAUSS_POINTS[:, 0], GAUSS_POINTS[:, 1]))  # (9, 8)
-DN_GAUSS = np.asarray(jax.vmap(shape_grad)(GAUSS_POINTS[:, 0], GAUSS_POINTS[:, 1]))  # (9, 8, 2)
+@functools.cache
+def tables(points: tuple[tuple[float, float], ...] = tuple(map(tuple, GAUSS_POINTS))):
+    """(N (P, 8), ∂N/∂(ξ, η) (P, 8, 2)) at reference ``points`` (default: the 9 Gauss points).
+
+    Computed on first use, not at import.
+    """
+    p = np.asarray(points, float)
+    return np.asarray(jax.vmap(shape)(p[:, 0], p[:, 1])), np.asarray(jax.vmap(shape_grad)(p[:, 0], p[:, 1]))
 
 
-def jacobian(X, dn_ref=DN_GAUSS):
+def jacobian(X, dn_ref=None):
     """dx/dξ (P, 2, 2) of the element X (8, 2) at the P points of ``dn_ref`` (P, 8, 2).
 
     The default points are the 9 Gauss points.
     """
+    dn_ref = tables()[1] if dn_ref is None else dn_ref
     return jnp.einsum("ai,gaj->gij", X, dn_ref)
 
 
-def gradients(X, dn_ref=DN_GAUSS):
-    """(∂N_a/∂X (P, 8, 2), det J (P,)) at the points of ``dn_ref``."""
+def gradients(X, dn_ref=None):
+    """(∂N_a/∂X (P, 8, 2), det J (P,)) at the points of ``dn_ref`` (default: Gauss points)."""
+    dn_ref = tables()[1] if dn_ref is None else dn_ref
     J = jacobian(X, dn_ref)
     return jnp.einsum("gaj,gji->gai", dn_ref, jnp.linalg.inv(J)), jnp.linalg.det(J)
 
@@ -73,7 +83,7 @@ def plane_stress(strain, E, nu):
     return E / (1 - nu * nu) * ((1 - nu) * strain + nu * tr * jnp.eye(2))
 
 
-def displacement_gradient(X, u, dn_ref=DN_GAUSS):
+def displacement_gradient(X, u, dn_ref=None):
     """∇u = ∂u/∂X (P, 2, 2) at the points of ``dn_ref``, with ∂N/∂X and det J."""
     dN, det = gradients(X, dn_ref)
     return jnp.einsum("ai,gaj->gij", u, dN), dN, det
@@ -91,7 +101,7 @@ def internal_force(X, u, E, nu, nonlinear: bool):
     return jnp.einsum("gij,gaj,g->ai", P, dN, det * GAUSS_WEIGHTS)
 
 
-def cauchy_stress(X, u, E, nu, nonlinear: bool, dn_ref=DN_GAUSS):
+def cauchy_stress(X, u, E, nu, nonlinear: bool, dn_ref=None):
     """Cauchy stress (P, 2, 2), MPa, at the points of ``dn_ref``: C ε, or F S Fᵀ / det F."""
     H, _, _ = displacement_gradient(X, u, dn_ref)
     if not nonlinear:

@@ -19,12 +19,11 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import jax
 import numpy as np
 
 from .._clearance import clearance
 from .._geometry import geometry
-from ._element import DN_GAUSS, N_GAUSS, batched_cauchy, shape, shape_grad, von_mises
+from ._element import batched_cauchy, tables, von_mises
 
 EDGE_SAMPLES = 33  # points per flank edge for the ``min`` metric (ends included)
 _BISECTIONS = 60
@@ -177,9 +176,7 @@ class RimStress(NamedTuple):
     inner_at_theta: float  # rad
 
 
-_INNER_POINTS = np.array([(a, -1.0) for a in (-np.sqrt(0.6), 0.0, np.sqrt(0.6))])
-_DN_INNER = np.asarray(jax.vmap(shape_grad)(_INNER_POINTS[:, 0], _INNER_POINTS[:, 1]))  # (3, 8, 2)
-_N_INNER = np.asarray(jax.vmap(shape)(_INNER_POINTS[:, 0], _INNER_POINTS[:, 1]))  # (3, 8)
+_INNER_POINTS = tuple((float(a), -1.0) for a in (-np.sqrt(0.6), 0.0, np.sqrt(0.6)))  # Gauss points on η = −1
 
 
 def rim_von_mises(mesh, u, material, nonlinear: bool) -> RimStress:
@@ -187,8 +184,9 @@ def rim_von_mises(mesh, u, material, nonlinear: bool) -> RimStress:
     E, nu = float(material.E), float(material.nu)
     rim = np.flatnonzero(mesh.tooth_of < 0)
     X = mesh.nodes[mesh.elements[rim]]
-    vm = np.asarray(von_mises(batched_cauchy(X, u[mesh.elements[rim]], E, nu, nonlinear, DN_GAUSS)))
-    pts = np.einsum("ga,eai->egi", N_GAUSS, X)
+    n_gauss, dn_gauss = tables()
+    vm = np.asarray(von_mises(batched_cauchy(X, u[mesh.elements[rim]], E, nu, nonlinear, dn_gauss)))
+    pts = np.einsum("ga,eai->egi", n_gauss, X)
     e, q = np.unravel_index(np.argmax(vm), vm.shape)
     p = pts[e, q]
     on_inner = np.zeros(len(mesh.nodes), bool)
@@ -196,8 +194,9 @@ def rim_von_mises(mesh, u, material, nonlinear: bool) -> RimStress:
     first = mesh.elements[rim]
     inner = rim[on_inner[first[:, 0]] & on_inner[first[:, 1]]]  # η = −1 edge on r_in
     Xi = mesh.nodes[mesh.elements[inner]]
-    vi = np.asarray(von_mises(batched_cauchy(Xi, u[mesh.elements[inner]], E, nu, nonlinear, _DN_INNER))).ravel()
-    ti = _angle(np.einsum("ga,eai->egi", _N_INNER, Xi)).ravel()
+    n_inner, dn_inner = tables(_INNER_POINTS)
+    vi = np.asarray(von_mises(batched_cauchy(Xi, u[mesh.elements[inner]], E, nu, nonlinear, dn_inner))).ravel()
+    ti = _angle(np.einsum("ga,eai->egi", n_inner, Xi)).ravel()
     order = np.argsort(ti)
     vi, ti = vi[order], ti[order]
     k = int(np.argmax(vi))
