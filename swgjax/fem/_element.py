@@ -58,7 +58,8 @@ def tables(points: tuple[tuple[float, float], ...] = tuple(map(tuple, GAUSS_POIN
     Computed on first use, not at import.
     """
     p = np.asarray(points, float)
-    return np.asarray(jax.vmap(shape)(p[:, 0], p[:, 1])), np.asarray(jax.vmap(shape_grad)(p[:, 0], p[:, 1]))
+    with jax.ensure_compile_time_eval():  # constants, even when first asked for under jit
+        return np.asarray(jax.vmap(shape)(p[:, 0], p[:, 1])), np.asarray(jax.vmap(shape_grad)(p[:, 0], p[:, 1]))
 
 
 def jacobian(X, dn_ref=None):
