@@ -32,10 +32,10 @@ Example (every table and key is optional; the values shown are the defaults)::
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from typing import NamedTuple
 
 import swgjax
+from swgjax._io import read_toml
 
 from ._driver import Settings
 from ._objective import Objective
@@ -83,11 +83,7 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
 
 def load_config(path, design: swgjax.Design | None = None) -> Config:
     """Read a study TOML file; errors name the file, the key, its value and what is allowed."""
-    with open(path, "rb") as f:
-        try:
-            values = tomllib.load(f)
-        except tomllib.TOMLDecodeError as e:
-            raise ValueError(f"{path}: not a valid TOML file: {e}") from None
+    values = read_toml(path)
     try:
         return config_from_dict(values, design)
     except (ValueError, TypeError) as e:

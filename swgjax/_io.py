@@ -49,13 +49,18 @@ def design_from_dict(values: dict) -> Design:
     return dataclasses.replace(seed_design(), **fields)
 
 
-def load_design(path) -> Design:
-    """Read a design TOML file (see :data:`TOML_KEYS`); missing keys take seed values."""
+def read_toml(path) -> dict:
+    """The contents of a TOML file; a syntax error is a ``ValueError`` naming the file."""
     with open(path, "rb") as f:
         try:
-            values = tomllib.load(f)
+            return tomllib.load(f)
         except tomllib.TOMLDecodeError as e:
             raise ValueError(f"{path}: not a valid TOML file: {e}") from None
+
+
+def load_design(path) -> Design:
+    """Read a design TOML file (see :data:`TOML_KEYS`); missing keys take seed values."""
+    values = read_toml(path)
     try:
         return design_from_dict(values)
     except ValueError as e:

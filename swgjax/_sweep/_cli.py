@@ -28,14 +28,13 @@ import importlib
 import math
 import os
 import sys
-import tomllib
 from pathlib import Path
 
 import jax
 import numpy as np
 
 from .._cli_common import add_design_argument, design_from_args, write_json
-from .._io import _ANGLES, design_from_dict, design_to_dict, load_design
+from .._io import _ANGLES, design_from_dict, design_to_dict, load_design, read_toml
 from ._export import heatmap_figure, pareto_figure, tolerance_figure
 from ._run import sweep
 from ._sampling import sample
@@ -125,10 +124,7 @@ def _field(key: str) -> str:
 def load_config(path) -> dict:
     """Parse and check a sweep config; returns the arguments of sample/sweep and plots."""
     path = Path(path)
-    try:
-        cfg = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{path}: not a valid TOML file: {e}") from None
+    cfg = read_toml(path)
     unknown = set(cfg) - set(_TABLES)
     if unknown:
         raise ValueError(f"{path}: unknown table(s) {sorted(unknown)}: allowed are {', '.join(_TABLES)}")
