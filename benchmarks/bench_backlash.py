@@ -227,8 +227,8 @@ def main(argv=None) -> None:
     teeth = len(swgjax.tooth_angles(design))
     print(
         f"work: {args.designs} designs (w0* {W0_RANGE[0]}..{W0_RANGE[1]}, β {BETA_RANGE_DEG[0]:.0f}..{BETA_RANGE_DEG[1]:.0f}°"
-        f" grid) × {teeth} teeth; defaults flank_samples=32, newton_iterations=6, quadrature_nodes=24, "
-        f"implicit=True; steady = median of {args.repeats}"
+        f" grid) × {teeth} teeth; swgjax.backlash defaults (flank_samples=32, {swgjax.Solver()}); "
+        f"steady = median of {args.repeats}"
     )
     if args.variants:
         rows = []
