@@ -33,16 +33,7 @@ FIELDS = (
 )
 """The built-in summary fields, in the order files list them."""
 
-INT_FIELDS = (
-    "interfering_plus",
-    "interfering_minus",
-    "within_1um_plus",
-    "within_1um_minus",
-    "within_5um_plus",
-    "within_5um_minus",
-    "engaged",
-    "interfering",
-)
+INT_FIELDS = tuple(f for f in FIELDS if f.startswith(("interfering", "within_", "engaged")))
 """Summary fields that are counts (stored as int64; −1 for a design that was not evaluated)."""
 
 
