@@ -75,7 +75,7 @@ def jax_functions(method=METHOD, **options):
     import swgjax
 
     def run(design):
-        return swgjax.backlash(design, method=method, check=False, **options)
+        return swgjax.backlash(design, check=False, **options, options=swgjax.Options(method))
 
     def forward(design):
         b = run(design)

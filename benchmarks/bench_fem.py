@@ -183,7 +183,7 @@ def mu_sources(mesh, nl, design):
     """mu = arctan(w'/rho) differentiates by the material angle; the polar tilt needs dφ_1."""
     r = tooth_results(mesh, design, nl.u)
     rm = float(swgjax.geometry(design).rm)
-    b = swgjax.backlash(design, r.phi, method="displacement")
+    b = swgjax.backlash(design, r.phi, options=swgjax.Options("displacement"))
 
     def phi1(p):
         d = swgjax.displacement(design, p)

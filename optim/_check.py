@@ -7,7 +7,6 @@ from typing import NamedTuple
 import numpy as np
 
 import swgjax
-from swgjax._summary import flank_summary
 
 from ._teeth import UM
 
@@ -29,15 +28,19 @@ class Check(NamedTuple):
         return self.interfering_plus == 0 and self.interfering_minus == 0
 
 
-def check(design, method: str = "arclength:min", flank_samples: int = 256) -> Check:
-    """Per-tooth backlash of ``design`` by ``method`` (hard minimum) and its summary."""
-    b = swgjax.backlash(design, method=method, flank_samples=flank_samples)
+CHECK_OPTIONS = swgjax.Options("arclength:min", flank_samples=256)
+"""The hard check: the exact arc-length positioning, the ``min`` metric, dense samples."""
+
+
+def check(design, options: swgjax.Options = CHECK_OPTIONS) -> Check:
+    """Per-tooth backlash of ``design`` by ``options`` (hard minimum) and its summary."""
+    b = swgjax.backlash(design, options=options)
     b = swgjax.Backlash(*(np.asarray(x) for x in b))
     for j, engaged in ((b.j_plus, b.engaged_plus), (b.j_minus, b.engaged_minus)):
         if np.any(engaged & ~np.isfinite(j)):
             raise FloatingPointError(f"swgjax.backlash returned NaN for an engaged flank of {design}")
-    plus = flank_summary(b.phi, b.j_plus, b.engaged_plus)
-    minus = flank_summary(b.phi, b.j_minus, b.engaged_minus)
+    plus = swgjax.flank_summary(b.phi, b.j_plus, b.engaged_plus)
+    minus = swgjax.flank_summary(b.phi, b.j_minus, b.engaged_minus)
     return Check(
         backlash=b,
         engaged=int(np.sum(b.engaged)),

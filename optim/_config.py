@@ -35,7 +35,6 @@ import dataclasses
 from typing import NamedTuple
 
 import swgjax
-from swgjax._io import read_toml
 
 from ._driver import Settings
 from ._objective import Objective
@@ -76,6 +75,9 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
         if not isinstance(weights, dict):
             raise ValueError("[objective.weights] must be a table of term = weight")
         objective["weights"] = tuple(weights.items())
+    backlash = {k: objective.pop(k) for k in ("method", "flank_samples", "tau") if k in objective}
+    if backlash:
+        objective["options"] = swgjax.Options(**{"method": "arclength:softmin", **backlash, "masked": False})
     objective = Objective(**_fields(Objective, objective, "objective"))
     settings = Settings(**_fields(Settings, dict(values.get("optimizer", {})), "optimizer"))
     return Config(space, objective, settings)
@@ -83,7 +85,7 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
 
 def load_config(path, design: swgjax.Design | None = None) -> Config:
     """Read a study TOML file; errors name the file, the key, its value and what is allowed."""
-    values = read_toml(path)
+    values = swgjax.read_toml(path)
     try:
         return config_from_dict(values, design)
     except (ValueError, TypeError) as e:

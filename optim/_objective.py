@@ -41,8 +41,8 @@ class Objective:
 
     Attributes:
         weights: {term: weight ≥ 0}; terms not listed have weight 0 (see :data:`TERMS`).
-        method: backlash method ``POSITIONING:METRIC`` used inside the objective.
-        flank_samples, tau: ``softmin`` settings (samples along the flank, temperature mm).
+        options: the backlash options inside the objective (:class:`swgjax.Options`;
+            the unmasked continuous extension is always used).
         zone_deg: the working zone φ ≤ zone_deg (deg) whose teeth must stay engaged.
         engage_width: δ, width of the smooth engagement weight S(o/δ), mm.
         engage_depth: d_Z, the radial overlap every zone tooth must keep, mm.
@@ -55,9 +55,7 @@ class Objective:
     """
 
     weights: tuple[tuple[str, float], ...] = tuple(DEFAULT_WEIGHTS.items())
-    method: str = "arclength:softmin"
-    flank_samples: int = 32
-    tau: float = 1e-4
+    options: swgjax.Options = swgjax.Options("arclength:softmin", masked=False)
     zone_deg: float = 60.0
     engage_width: float = 0.010
     engage_depth: float = 0.020
@@ -78,8 +76,9 @@ class Objective:
         if not any(w > 0 for w in weights.values()):
             raise ValueError("all objective weights are 0: allowed is at least one weight > 0")
         object.__setattr__(self, "weights", tuple((n, float(w)) for n, w in weights.items()))
-        swgjax.parse_method(self.method)
-        positive = ("tau", "engage_width", "softness", "contact_threshold", "stress_allow", "youngs_modulus")
+        if not isinstance(self.options, swgjax.Options):
+            raise ValueError(f"options={self.options!r} is invalid: allowed is a swgjax.Options")
+        positive = ("engage_width", "softness", "contact_threshold", "stress_allow", "youngs_modulus")
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -88,8 +87,6 @@ class Objective:
             raise ValueError(f"zone_deg={self.zone_deg!r} is invalid: allowed is 0 < zone_deg <= 90")
         if not (math.isfinite(self.engage_depth) and self.engage_depth >= 0):
             raise ValueError(f"engage_depth={self.engage_depth!r} is invalid: allowed is a finite number >= 0 mm")
-        if isinstance(self.flank_samples, bool) or not isinstance(self.flank_samples, int) or self.flank_samples < 2:
-            raise ValueError(f"flank_samples={self.flank_samples!r} is invalid: allowed is an integer >= 2")
 
 
 def smooth_step(t):
@@ -111,14 +108,7 @@ def zone_mask(design, zone_deg: float) -> np.ndarray:
 def rim_stress(design, objective: Objective, samples: int = 181):
     """Smooth max over 0 ≤ φ ≤ π/2 of the rim bending stress E·(s_r/2)·|w + w″|/r_m², MPa."""
     phi = jnp.linspace(0.0, math.pi / 2, samples)
-
-    def curvature_change(p):
-        w = swgjax.displacement(design, p).w
-        d2w = jax.jvp(lambda q: swgjax.displacement(design, q).dw, (p,), (jnp.ones_like(p),))[1]
-        return w + d2w
-
-    rm = swgjax.geometry(design).rm
-    sigma = objective.youngs_modulus * design.rim_thickness / 2 * jnp.abs(jax.vmap(curvature_change)(phi)) / rm**2
+    sigma = objective.youngs_modulus * swgjax.rim_bending_strain(design, phi)
     return jax.nn.logsumexp(sigma)  # within log(samples) MPa above the sampled max
 
 
@@ -163,7 +153,7 @@ def objective_terms(design, objective: Objective = Objective()) -> dict:
     ``design`` may be traced; the tooth angles are those of ``swgjax.tooth_angles``.
     """
     phi = swgjax.tooth_angles(design)
-    t = teeth(design, phi, objective.method, objective.flank_samples, objective.tau)
+    t = teeth(design, phi, objective.options)
     return _terms_from_teeth(t, jnp.asarray(zone_mask(design, objective.zone_deg)), objective, design)
 
 

@@ -12,9 +12,7 @@ iterate is a design inside the bounds.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-import itertools
 import math
 
 import jax
@@ -121,33 +119,9 @@ def make_space(base: swgjax.Design, bounds: dict | None = None) -> Space:
     return space
 
 
-def check_bounds(space: Space, samples: int = 256, seed: int = 0) -> None:
-    """Raise if any corner, edge midpoint or random sample of the box is an invalid design.
-
-    The validity conditions of ``swgjax.violations`` are checked on all 2ⁿ corners, the
-    midpoints of all n·2ⁿ⁻¹ edges and ``samples`` uniform points, as one batched design.
-    """
-    lo, hi = np.asarray(space.lower), np.asarray(space.upper)
-    n = space.size
-    corners = np.array(list(itertools.product((0.0, 1.0), repeat=n)))
-    edges = [np.where(np.arange(n) == i, 0.5, c) for c in corners for i in range(n) if c[i] == 0.0]
-    unit = np.concatenate([corners, np.array(edges).reshape(-1, n), np.random.default_rng(seed).random((samples, n))])
-    points = lo + (hi - lo) * unit
-    fields = {VARIABLES[name][0]: points[:, i] * VARIABLES[name][1] for i, name in enumerate(space.names)}
-    batch = {name: np.full(len(points), float(getattr(space.base, name))) for name in swgjax._design.REAL_FIELDS}
-    found = swgjax.violations(_unchecked(space.base, batch | fields))
-    if found:
-        index, message = found[0]
-        where = ", ".join(f"{name}={v:.6g}" for name, v in zip(space.names, points[index]))
-        raise ValueError(
-            f"the bounds reach outside the valid design space: at {where}, {message}"
-            + (f" (and {len(found) - 1} more invalid points of the {len(points)} checked)" if len(found) > 1 else "")
-        )
-
-
-def _unchecked(base, fields):
-    """``base`` with the given (batched) leaves, built without construction-time validation."""
-    design = copy.copy(base)
-    for name, value in fields.items():
-        object.__setattr__(design, name, value)
-    return design
+def check_bounds(space: Space) -> None:
+    """Raise if any corner, edge midpoint or random sample of the box is an invalid design
+    (:func:`swgjax.check_box`); the message gives the point in TOML units."""
+    bounds = {VARIABLES[n][0]: (lo * VARIABLES[n][1], hi * VARIABLES[n][1]) for n, lo, hi in zip(space.names, space.lower, space.upper)}
+    key = {VARIABLES[n][0]: n for n in space.names}
+    swgjax.check_box(space.base, bounds, lambda field, v: f"{key[field]}={v / VARIABLES[key[field]][1]:.6g}")

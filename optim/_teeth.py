@@ -8,13 +8,14 @@ collapsed flank window, finite everywhere and equal to the backlash where engage
 
 from __future__ import annotations
 
+import dataclasses
 from typing import NamedTuple
 
 import jax
 
 import swgjax
 
-UM = 1e3  # µm per mm
+UM = swgjax.UM
 
 
 class Teeth(NamedTuple):
@@ -27,10 +28,12 @@ class Teeth(NamedTuple):
     overlap_minus: jax.Array  # the same for the − flank, µm
 
 
-def teeth(design, phi, method: str, flank_samples: int, tau: float) -> Teeth:
+def teeth(design, phi, options: swgjax.Options) -> Teeth:
     """Unmasked per-tooth clearances (µm) of a design validated beforehand (``check=False``).
 
-    Where engaged they equal ``swgjax.backlash(design, phi, method=method, ...)``.
+    Where engaged they equal ``swgjax.backlash(design, phi, options)``; ``options.masked``
+    is ignored (the extension is always returned).
     """
-    b = swgjax.backlash(design, phi, method=method, flank_samples=flank_samples, tau=tau, check=False, masked=False)
+    options = dataclasses.replace(options, masked=False)
+    b = swgjax.backlash(design, phi, options, check=False)
     return Teeth(b.phi, b.j_plus * UM, b.j_minus * UM, b.overlap_plus * UM, b.overlap_minus * UM)

@@ -1,47 +1,93 @@
 """swgjax: differentiable backlash of strain wave gears, in JAX.
 
 Lengths in mm, angles in rad. Import enables float64 (``jax_enable_x64``): the physics
-needs it.
+needs it. The analytic pipeline is imported here; the FEM model (:mod:`swgjax.fem`), the
+sweeps and the tolerance study (and with them scipy and matplotlib) load on first use.
 """
+
+import importlib as _importlib
 
 import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
-from ._backlash import PRESETS as PRESETS
 from ._backlash import Backlash as Backlash
 from ._backlash import backlash as backlash
-from ._backlash import parse_method as parse_method
+from ._backlash import reduce_angle as reduce_angle
 from ._backlash import tooth_angles as tooth_angles
-from ._clearance import METRICS as METRICS
+from ._backlash import tooth_backlash as tooth_backlash
+from ._bounds import box_points as box_points
+from ._bounds import check_box as check_box
+from ._bounds import checked_bounds as checked_bounds
 from ._clearance import clearance as clearance
+from ._design import FIELDS as FIELDS
+from ._design import REAL_FIELDS as REAL_FIELDS
+from ._design import STATIC_FIELDS as STATIC_FIELDS
 from ._design import Design as Design
 from ._design import seed_design as seed_design
 from ._geometry import Geometry as Geometry
+from ._geometry import geometry as geometry
 from ._io import TOML_KEYS as TOML_KEYS
 from ._io import design_from_dict as design_from_dict
 from ._io import design_to_dict as design_to_dict
 from ._io import design_to_toml as design_to_toml
+from ._io import field_of_key as field_of_key
+from ._io import file_label as file_label
+from ._io import from_file_units as from_file_units
+from ._io import key_of_field as key_of_field
 from ._io import load_design as load_design
+from ._io import read_toml as read_toml
 from ._io import save_design as save_design
-from ._geometry import geometry as geometry
-from ._positioning import POSITIONINGS as POSITIONINGS
+from ._io import to_file_units as to_file_units
+from ._options import METRICS as METRICS
+from ._options import POSITIONINGS as POSITIONINGS
+from ._options import PRESETS as PRESETS
+from ._options import Options as Options
+from ._options import parse_method as parse_method
 from ._positioning import Root as Root
-from ._positioning import Solver as Solver
 from ._positioning import arc_length as arc_length
 from ._positioning import position as position
+from ._rim import DEFAULT_STRAIN_LIMIT as DEFAULT_STRAIN_LIMIT
+from ._rim import check_rim_strain as check_rim_strain
+from ._rim import max_rim_bending_strain as max_rim_bending_strain
+from ._rim import rim_bending_strain as rim_bending_strain
+from ._summary import FlankSummary as FlankSummary
+from ._summary import flank_summary as flank_summary
+from ._summary import interference_zones as interference_zones
+from ._summary import interfering as interfering
+from ._units import CONTACT_TOL as CONTACT_TOL
+from ._units import DEG as DEG
+from ._units import UM as UM
 from ._validate import valid_mask as valid_mask
 from ._validate import violations as violations
 from ._wave_generator import BETA_LIMIT as BETA_LIMIT
 from ._wave_generator import WAVE_GENERATOR_KINDS as WAVE_GENERATOR_KINDS
 from ._wave_generator import Displacement as Displacement
 from ._wave_generator import displacement as displacement
-from . import fem as fem
-from ._sweep import SweepResult as SweepResult
-from ._sweep import ToleranceResult as ToleranceResult
-from ._sweep import Tolerances as Tolerances
-from ._sweep import sample as sample
-from ._sweep import sweep as sweep
-from ._sweep import tolerance_study as tolerance_study
+from ._wave_generator import roller_constants as roller_constants
 
 __version__ = "0.1.0"
+
+_LAZY = {
+    "fem": "swgjax.fem",
+    "SweepResult": "swgjax._sweep",
+    "ToleranceResult": "swgjax._sweep",
+    "Tolerances": "swgjax._sweep",
+    "sample": "swgjax._sweep",
+    "sweep": "swgjax._sweep",
+    "tolerance_study": "swgjax._sweep",
+}
+"""Public names whose modules import scipy, matplotlib or the FEM: loaded on first use."""
+
+
+def __getattr__(name):  # PEP 562
+    if name not in _LAZY:
+        raise AttributeError(f"module 'swgjax' has no attribute {name!r}")
+    module = _importlib.import_module(_LAZY[name])
+    value = module if module.__name__ == f"swgjax.{name}" else getattr(module, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

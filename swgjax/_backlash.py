@@ -1,4 +1,10 @@
-"""The public entry point: per-tooth backlash of a design by a named method."""
+"""The per-tooth backlash: one tooth function, and the public entry point over teeth.
+
+:func:`tooth_backlash` is the only place where a root positioning meets the flank metric.
+Everything that computes clearances from the analytic model goes through it:
+:func:`backlash` (vmapped over tooth angles), the sweeps (through :func:`backlash`), the
+tolerance study (with per-tooth pitch offsets) and the optimizer.
+"""
 
 from __future__ import annotations
 
@@ -10,19 +16,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._clearance import METRICS, flank_clearance
+from ._clearance import flank_clearance
 from ._geometry import geometry
-from ._positioning import POSITIONINGS, Solver, position
+from ._options import Options
+from ._positioning import position
 from ._runtime_check import checked
 from ._validate import is_concrete, validate_design
-
-PRESETS = {
-    "ivanov": ("ivanov", "centerline"),
-    "shen": ("linear", "min"),
-    "displacement": ("displacement", "tip"),
-    "arclength": ("arclength", "min"),
-}
-"""The seed's four methods as (positioning, metric)."""
 
 
 class Backlash(NamedTuple):
@@ -50,39 +49,64 @@ class Backlash(NamedTuple):
     residual: jax.Array  # arc-length root residual |A(φ_1) − r_m φ|, mm (0 for others)
 
 
-def parse_method(method: str) -> tuple[str, str]:
-    """(positioning, metric) of a preset name or a ``"POSITIONING:METRIC"`` string."""
-    if method in PRESETS:
-        return PRESETS[method]
-    positioning, sep, metric = method.partition(":")
-    if not sep or positioning not in POSITIONINGS or metric not in METRICS:
-        raise ValueError(
-            f"method={method!r} is invalid: allowed is a preset ({', '.join(PRESETS)}) or "
-            f"POSITIONING:METRIC with POSITIONING in {{{', '.join(POSITIONINGS)}}} and "
-            f"METRIC in {{{', '.join(METRICS)}}}"
-        )
-    return positioning, metric
-
-
 def tooth_angles(design) -> np.ndarray:
     """Undeformed FS tooth axis angles φ_k = 2πk/z_f with 0 ≤ φ_k ≤ π/2, rad."""
     return 2 * math.pi * np.arange(design.z_flex // 4 + 1) / design.z_flex
 
 
-def backlash(
-    design,
-    phi=None,
-    *,
-    method: str = "arclength",
-    flank_samples: int = 32,
-    tau: float = 1e-4,
-    newton_iterations: int = 4,
-    quadrature_nodes: int = 16,
-    implicit: bool = True,
-    check: bool = True,
-    masked: bool = True,
-) -> Backlash:
-    """Backlash of ``design`` at FS tooth angles ``phi`` by ``method``.
+def reduce_angle(phi):
+    """φ reduced into [−π/2, π/2] by the double symmetry.
+
+    With z_b − z_f even the tooth at φ + π meets the same configuration (its CS space is
+    shifted by whole CS pitches), so every result is π-periodic in φ.
+    """
+    return phi - math.pi * jnp.round(phi / math.pi)
+
+
+def tooth_backlash(design, phi, options: Options = Options(), root_offset=0.0, space_offset=0.0) -> Backlash:
+    """Backlash of one FS tooth (scalar ``phi``, rad) of a validated (or traced) design.
+
+    Args:
+        design: a :class:`swgjax.Design`, already validated (this function never checks).
+        phi: undeformed axis angle of the tooth, rad, any real value.
+        options: the method and its solver settings.
+        root_offset: angular position error of this FS tooth, rad (its root sits at the
+            material angle φ + root_offset): a FS pitch deviation.
+        space_offset: angular position error of the CS space it meets, rad (the space is
+            centred at φ z_f/z_b + space_offset): a CS pitch deviation.
+
+    Returns:
+        A :class:`Backlash` of scalars; ``phi`` is the given angle.
+    """
+    q = reduce_angle(phi)
+    root = position(design, geometry(design).rm, q + root_offset, options)
+    phi_b = q * design.z_flex / design.z_circular + space_offset
+    # both flanks through one traced flank function (half the compile time)
+    both = jax.vmap(lambda side: flank_clearance(design, root, phi_b, side, options))(jnp.asarray([1.0, -1.0]))
+    engaged = both.engaged
+    j = jnp.where(engaged, both.j, jnp.nan) if options.masked else both.j
+    return Backlash(
+        phi=phi,
+        j_plus=j[0],
+        j_minus=j[1],
+        engaged=engaged[0] & engaged[1],
+        engaged_plus=engaged[0],
+        engaged_minus=engaged[1],
+        overlap=jnp.min(both.overlap),
+        overlap_plus=both.overlap[0],
+        overlap_minus=both.overlap[1],
+        rho=root.rho,
+        phi1=root.phi1,
+        mu=root.mu,
+        residual=root.residual,
+    )
+
+
+_REMOVED = ("method", "flank_samples", "tau", "newton_iterations", "quadrature_nodes", "implicit", "masked")
+
+
+def backlash(design, phi=None, options: Options = Options(), *, check: bool = True, **removed) -> Backlash:
+    """Backlash of ``design`` at FS tooth angles ``phi``.
 
     Args:
         design: a :class:`swgjax.Design` (may be traced: works under ``jit``, ``vmap``
@@ -90,32 +114,25 @@ def backlash(
         phi: undeformed tooth axis angles, rad, any shape; default the tooth positions
             0 ≤ φ_k ≤ π/2. The backlash is π-periodic in φ (φ is reduced into
             [−π/2, π/2] first) and φ → −φ mirrors it (j₊ and j₋ swap).
-        method: a preset (``ivanov``, ``shen``, ``displacement``, ``arclength``) or
-            ``"POSITIONING:METRIC"``, e.g. ``"arclength:tip"``.
-        flank_samples: samples along the flank window for ``min`` and ``softmin``
-            (window ends included; ``min`` refines the sampled minimum by Newton).
-        tau: softmin temperature, mm; ``softmin`` ≥ ``min`` − τ·log(flank_samples).
-        newton_iterations, quadrature_nodes: settings of the arc-length root solve.
-        implicit: arc-length gradients by the implicit function theorem (else unrolled).
+        options: a :class:`swgjax.Options` (method, flank samples, τ, solver settings,
+            masking); default ``Options()``, the exact arc-length method.
         check: validate a traced design at run time (raises an error naming the
             parameter; a concrete design is always validated before tracing).
-        masked: NaN where a flank is not engaged (default). With ``False`` the fields
-            hold the metric's continuous extension there instead (finite, smooth across
-            the engagement boundary, but not a clearance): for smooth objectives.
 
     Returns:
         A :class:`Backlash` with per-tooth clearances (mm) and root positions.
+
+    Example:
+        >>> b = swgjax.backlash(swgjax.seed_design(), options=swgjax.Options("shen"))
+        >>> b.j_plus.shape
+        (36,)
     """
-    positioning, metric = parse_method(method)
-    if flank_samples < 2:
-        raise ValueError(f"flank_samples={flank_samples} is invalid: allowed is an integer >= 2")
-    if newton_iterations < 0 or quadrature_nodes < 1:
-        raise ValueError(
-            f"newton_iterations={newton_iterations}, quadrature_nodes={quadrature_nodes} are "
-            "invalid: allowed are newton_iterations >= 0 and quadrature_nodes >= 1"
-        )
-    if not isinstance(tau, jax.core.Tracer) and not float(tau) > 0:
-        raise ValueError(f"tau={tau} is invalid: allowed is tau > 0 mm")
+    if removed:
+        name = next(iter(removed))
+        hint = f"options=swgjax.Options({name}=...)" if name in _REMOVED else "the documented arguments"
+        raise TypeError(f"backlash() got the keyword {name!r}: pass {hint} instead")
+    if not isinstance(options, Options):
+        raise TypeError(f"options={options!r} is invalid: allowed is a swgjax.Options, e.g. swgjax.Options('shen')")
     if phi is None:
         phi = tooth_angles(design)
     elif not isinstance(phi, jax.core.Tracer) and not np.all(np.isfinite(phi)):
@@ -123,53 +140,12 @@ def backlash(
     if is_concrete(design):
         validate_design(design)  # e.g. built by tree_map, which skips the constructor
         check = False
-    return _backlash(
-        design,
-        jnp.asarray(phi, dtype=float),
-        tau,
-        positioning=positioning,
-        metric=metric,
-        flank_samples=flank_samples,
-        solver=Solver(newton_iterations, quadrature_nodes, implicit),
-        check=check,
-        masked=masked,
-    )
+    return _backlash(design, jnp.asarray(phi, dtype=float), options=options, check=check)
 
 
-@functools.partial(
-    jax.jit, static_argnames=("positioning", "metric", "flank_samples", "solver", "check", "masked")
-)
-def _backlash(design, phi, tau, *, positioning, metric, flank_samples, solver, check, masked):
+@functools.partial(jax.jit, static_argnames=("options", "check"))
+def _backlash(design, phi, *, options, check):
     if check:
         design = checked(design)
-    rm = geometry(design).rm
-
-    def one_tooth(p):
-        # Double symmetry with z_b − z_f even: the tooth at φ + π meets the same
-        # configuration (its CS space shifted by whole CS pitches), so reduce φ first.
-        q = p - math.pi * jnp.round(p / math.pi)
-        root = position(design, rm, q, positioning, solver)
-        # both flanks through one traced flank function (half the compile time)
-        both = jax.vmap(lambda side: flank_clearance(design, root, q, side, metric, flank_samples, tau))(
-            jnp.asarray([1.0, -1.0])
-        )
-        engaged = both.engaged
-        j = jnp.where(engaged, both.j, jnp.nan) if masked else both.j
-        return Backlash(
-            phi=p,
-            j_plus=j[0],
-            j_minus=j[1],
-            engaged=engaged[0] & engaged[1],
-            engaged_plus=engaged[0],
-            engaged_minus=engaged[1],
-            overlap=jnp.min(both.overlap),
-            overlap_plus=both.overlap[0],
-            overlap_minus=both.overlap[1],
-            rho=root.rho,
-            phi1=root.phi1,
-            mu=root.mu,
-            residual=root.residual,
-        )
-
-    flat = jax.vmap(one_tooth)(phi.reshape(-1))
+    flat = jax.vmap(lambda p: tooth_backlash(design, p, options))(phi.reshape(-1))
     return jax.tree_util.tree_map(lambda x: x.reshape(phi.shape), flat)

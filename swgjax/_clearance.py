@@ -18,13 +18,12 @@ import jax
 import jax.numpy as jnp
 
 from ._geometry import geometry
+from ._options import METRICS, Options
 from ._positioning import Root
 from ._profiles import cs_half_angle, fs_flank_point, fs_half_angle
 
-METRICS = ("tip", "min", "softmin", "centerline")
 
-
-class Flank(NamedTuple):
+class FlankClearance(NamedTuple):
     """Clearance of one flank by one metric."""
 
     j: jax.Array  # clearance, mm (finite even where not engaged; mask with ``engaged``)
@@ -98,7 +97,7 @@ def _value_and_derivative(fn, x):
     return jax.jvp(fn, (x,), (jnp.ones_like(x),))
 
 
-class _Flank:
+class DeformedFlank:
     """The deformed FS flank of one side of one tooth, as a function of local radius."""
 
     def __init__(self, design, geom, root, phi_b, side):
@@ -131,7 +130,7 @@ class _Flank:
         return step(0, r)
 
 
-def _refine_minimum(flank: _Flank, r, g):
+def _refine_minimum(flank: DeformedFlank, r, g):
     """Minimum of g over the window from samples ``r`` (ends included) and values ``g``.
 
     At a window end the sample is the answer, and its gradient includes the motion of the
@@ -155,28 +154,30 @@ def _refine_minimum(flank: _Flank, r, g):
     return jnp.where(interior, jnp.minimum(g[k], flank.gap(x)), g[k])
 
 
-def flank_clearance(design, root: Root, phi, side, metric: str, samples: int, tau) -> Flank:
-    """Clearance of flank ``side`` of the tooth at φ with root ``root``, by ``metric``."""
+def flank_clearance(design, root: Root, phi_b, side, options: Options) -> FlankClearance:
+    """Clearance of flank ``side`` of the tooth with root ``root`` against the CS space
+    centred at ``phi_b`` (rad), by the metric of ``options.method``."""
     geom = geometry(design)
     alpha = design.pressure_angle
-    phi_b = phi * design.z_flex / design.z_circular
-    flank = _Flank(design, geom, root, phi_b, side)
+    metric = options.metric
+    flank = DeformedFlank(design, geom, root, phi_b, side)
     if metric == "tip":
         x, y = flank.point(geom.ra1)
         r_tip = radius(x, y)
-        return Flank(gap(geom, alpha, x, y, phi_b, side)[0], _depth(geom, r_tip, r_tip))
+        return FlankClearance(gap(geom, alpha, x, y, phi_b, side)[0], _depth(geom, r_tip, r_tip))
     if metric == "centerline":
         r_t, theta_t = polar(*place(root, geom.rm, 0.0, geom.ra1))  # T on the tooth axis
         j = r_t * cs_half_angle(geom, alpha, r_t) - geom.ra1 * fs_half_angle(geom, alpha, geom.ra1)
         j = j - side * r_t * (theta_t - phi_b)
-        return Flank(j, _depth(geom, r_t, r_t))
+        return FlankClearance(j, _depth(geom, r_t, r_t))
     if metric in ("min", "softmin"):
         overlap = _depth(geom, flank.radius(geom.rff1), flank.radius(geom.ra1))
         r_lo = flank.local_radius_at(geom.ra2)
         r_hi = jnp.maximum(flank.local_radius_at(geom.rf2), r_lo)
-        r = r_lo + (r_hi - r_lo) * jnp.linspace(0.0, 1.0, samples)
+        r = r_lo + (r_hi - r_lo) * jnp.linspace(0.0, 1.0, options.flank_samples)
         g = jax.vmap(flank.gap)(r)
         if metric == "softmin":
-            return Flank(-tau * jax.nn.logsumexp(-g / tau), overlap)
-        return Flank(_refine_minimum(flank, r, g), overlap)
-    raise ValueError(f"metric={metric!r}: allowed are " + ", ".join(METRICS))
+            tau = options.tau
+            return FlankClearance(-tau * jax.nn.logsumexp(-g / tau), overlap)
+        return FlankClearance(_refine_minimum(flank, r, g), overlap)
+    raise AssertionError(f"unhandled metric {metric!r} of {METRICS}")

@@ -1,22 +1,141 @@
-"""Argument and output helpers shared by the CLI commands."""
+"""The one convention of every ``swgjax`` command: arguments, paths, outputs, progress, tables.
+
+Every command takes its inputs as ``--design FILE.toml`` and/or ``--config FILE.toml``,
+writes every artifact into ``--out DIR`` under fixed names (listed in its ``--help``),
+writes its one main result to ``--json FILE`` / ``--plot FILE`` where it has one, and
+reports progress on stderr unless ``--quiet``. Input and output paths are checked before
+any computation, so a typo never costs the result. Renamed flags stay as errors that name
+the new spelling.
+"""
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
+import os
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 
 from ._design import seed_design
 from ._io import load_design
+from ._rim import DEFAULT_STRAIN_LIMIT, check_rim_strain
+from ._units import UM
+
+
+# --- arguments -----------------------------------------------------------------------
 
 
 def add_design_argument(parser) -> None:
     parser.add_argument("--design", metavar="FILE.toml", help="design file (default: the seed design)")
+    parser.add_argument(
+        "--max-rim-strain",
+        type=float,
+        default=DEFAULT_STRAIN_LIMIT,
+        metavar="EPS",
+        help=f"refuse designs whose rim bending strain (s_r/2)|w+w''|/r_m^2 exceeds EPS (default {DEFAULT_STRAIN_LIMIT})",
+    )
+
+
+def add_config_argument(parser, required: bool = False, what: str = "study config") -> None:
+    parser.add_argument("--config", required=required, metavar="FILE.toml", help=f"{what} (TOML)")
+
+
+def add_out_argument(parser, artifacts: dict[str, str], required: bool = False) -> None:
+    """``--out DIR``; ``artifacts`` maps each fixed file name to what it holds (for --help)."""
+    listing = "; ".join(f"{name}: {text}" for name, text in artifacts.items())
+    parser.add_argument("--out", required=required, metavar="DIR", help=f"write every artifact into DIR (created): {listing}")
+
+
+def add_json_argument(parser, what: str) -> None:
+    parser.add_argument("--json", metavar="FILE", help=f"write {what} as JSON")
+
+
+def add_plot_argument(parser, what: str) -> None:
+    parser.add_argument("--plot", metavar="FILE.png", help=f"plot {what}")
+
+
+def add_quiet_argument(parser) -> None:
+    parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+class _Renamed(argparse.Action):
+    def __init__(self, option_strings, dest, new: str, **kw):
+        self.new = new
+        super().__init__(option_strings, dest, nargs=kw.pop("nargs", 0), help=argparse.SUPPRESS, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.error(f"{option_string} was renamed: use {self.new}")
+
+
+def add_renamed(parser, old: str, new: str, takes_value: bool = False) -> None:
+    """An old flag that is now an error naming its new spelling (hidden from --help)."""
+    parser.add_argument(old, action=_Renamed, new=new, nargs="?" if takes_value else 0)
+
+
+# --- paths ---------------------------------------------------------------------------
+
+
+def input_file(path, what: str) -> Path:
+    """``path`` as an existing regular file, else a one-line ``ValueError``."""
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{what} {p}: is a directory: allowed is a file")
+    if not p.is_file():
+        raise ValueError(f"{what} {p}: no such file")
+    return p
+
+
+def output_file(path, what: str) -> Path | None:
+    """Check that ``path`` can be written (its folder exists and is writable; it is not a
+    folder), before any computation. Returns the path (None stays None)."""
+    if path is None:
+        return None
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{what} {p}: is a directory: allowed is a file path")
+    folder = p.parent
+    if not folder.is_dir():
+        raise ValueError(f"{what} {p}: the folder {folder} does not exist: create it first")
+    if not os.access(folder, os.W_OK):
+        raise ValueError(f"{what} {p}: the folder {folder} is not writable")
+    return p
+
+
+def output_dir(path) -> Path | None:
+    """Check that ``--out`` can be created or written, before any computation."""
+    if path is None:
+        return None
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"--out {p}: exists and is not a directory")
+    existing = next(q for q in (p, *p.parents) if q.exists())
+    if not os.access(existing, os.W_OK):
+        raise ValueError(f"--out {p}: {existing} is not writable")
+    return p
+
+
+def check_outputs(args) -> None:
+    """Check every output path of ``args`` (``--json``, ``--plot``, ``--output``, ``--out``)."""
+    for flag in ("json", "plot", "output", "inp"):
+        output_file(getattr(args, flag, None), f"--{flag}")
+    output_dir(getattr(args, "out", None))
 
 
 def design_from_args(args):
-    return load_design(args.design) if args.design else seed_design()
+    """The design of ``--design`` (default: the seed design), strain-checked."""
+    design = load_design(input_file(args.design, "--design")) if args.design else seed_design()
+    limit = getattr(args, "max_rim_strain", DEFAULT_STRAIN_LIMIT)
+    if not (math.isfinite(limit) and limit > 0):
+        raise ValueError(f"--max-rim-strain={limit} is invalid: allowed is a number > 0")
+    check_rim_strain(design, limit)
+    return design
+
+
+# --- outputs -------------------------------------------------------------------------
 
 
 def json_list(values, mask=None) -> list:
@@ -30,3 +149,40 @@ def write_json(path, payload) -> None:
     with open(path, "w") as f:
         json.dump(payload, f, indent=1)
         f.write("\n")
+
+
+def save_figure(fig, path) -> None:
+    """Save a :class:`matplotlib.figure.Figure` (the only place the CLI writes images)."""
+    fig.savefig(path, dpi=120)
+
+
+class Progress:
+    """Status lines ``[swgjax COMMAND] message (t s)`` on stderr, silent with ``--quiet``."""
+
+    def __init__(self, command: str, quiet: bool):
+        self.command, self.quiet, self.start = command, quiet, time.perf_counter()
+
+    def __call__(self, message: str) -> None:
+        if not self.quiet:
+            t = time.perf_counter() - self.start
+            print(f"[swgjax {self.command}] {message} ({t:.1f} s)", file=sys.stderr, flush=True)
+
+
+# --- tables --------------------------------------------------------------------------
+
+NOT_ENGAGED = "-"
+"""The cell of a flank that is not engaged (or a value that does not exist)."""
+
+
+def um(value, engaged=True, width: int = 9, digits: int = 3) -> str:
+    """A length in mm shown in µm, or :data:`NOT_ENGAGED` where not engaged / not finite."""
+    ok = bool(engaged) and np.isfinite(value)
+    return f"{value * UM:{width}.{digits}f}" if ok else f"{NOT_ENGAGED:>{width}}"
+
+
+def table(header: list[str], rows: list[list[str]]) -> str:
+    """A plain text table: columns right-aligned to the widest cell."""
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)]
+    lines = [" ".join(h.rjust(w) for h, w in zip(header, widths))]
+    lines += [" ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
+    return "\n".join(lines)

@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from ._backlash import PRESETS, backlash, parse_method
+from ._backlash import backlash
+from ._options import PRESETS, Options
 from ._cli_common import add_design_argument, design_from_args, json_list, write_json
 from ._io import design_to_dict
 from ._summary import flank_summary, interference_zones
@@ -35,11 +36,10 @@ def register(subparsers) -> None:
 
 def evaluate(design, methods, flank_samples):
     """{method: Backlash (numpy)} for each method name, at the default tooth angles."""
-    for m in methods:
-        parse_method(m)  # fail fast, before any computation
+    options = [Options(m, flank_samples=flank_samples) for m in methods]  # fail fast, before any computation
     out = {}
-    for m in methods:
-        res = backlash(design, method=m, flank_samples=flank_samples)
+    for m, opt in zip(methods, options):
+        res = backlash(design, options=opt)
         out[m] = type(res)(*(np.asarray(x) for x in res))
     return out
 

@@ -1,7 +1,10 @@
 """The gear design pytree (formulation §1).
 
 Every real-valued parameter is a differentiable leaf; tooth counts and the wave-generator
-kind are static metadata. Lengths are in mm, angles in rad.
+kind are static metadata. Lengths are in mm, angles in rad. Each field carries its
+description in ``dataclasses.field(metadata=...)``: whether it is static, its key in
+design files and the unit it has there (angles are degrees in files). Everything that
+lists fields (the pytree, TOML I/O, sweeps, the optimizer's variables) derives from it.
 """
 
 from __future__ import annotations
@@ -13,18 +16,14 @@ import jax
 
 from ._validate import validate_design
 
-REAL_FIELDS = (
-    "module",
-    "pressure_angle",
-    "addendum",
-    "clearance",
-    "shift_flex",
-    "shift_circular",
-    "deformation",
-    "roller_angle",
-    "rim_thickness",
-)
-STATIC_FIELDS = ("z_flex", "z_circular", "wave_generator")
+
+def _real(default: float, unit: str = "", key: str | None = None):
+    """A real design leaf; ``unit`` is its unit in files ("deg" for angles)."""
+    return dataclasses.field(default=default, metadata={"static": False, "unit": unit, "key": key})
+
+
+def _static(default):
+    return dataclasses.field(default=default, metadata={"static": True, "unit": "", "key": None})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,21 +49,22 @@ class Design:
     parameter, its value and the allowed range). Traced values (under ``jit``, ``vmap``,
     ``grad``) are not validated here; :func:`swgjax.backlash` checks them at run time.
     Leaves may be arrays of a common shape: such a batched design is validated
-    elementwise and can be fed to ``jax.vmap``.
+    elementwise and can be fed to ``jax.vmap``. :meth:`unchecked` is the one way to build
+    a design without validation (for batches that may hold invalid elements).
     """
 
-    module: jax.Array | float = 0.2
-    z_flex: int = 140
-    z_circular: int = 142
-    pressure_angle: jax.Array | float = math.radians(20.0)
-    addendum: jax.Array | float = 1.0
-    clearance: jax.Array | float = 0.25
-    shift_flex: jax.Array | float = 0.0
-    shift_circular: jax.Array | float = 0.0
-    deformation: jax.Array | float = 1.0
-    wave_generator: str = "four_roller"
-    roller_angle: jax.Array | float = math.radians(30.0)
-    rim_thickness: jax.Array | float = 0.3
+    module: jax.Array | float = _real(0.2, "mm")
+    z_flex: int = _static(140)
+    z_circular: int = _static(142)
+    pressure_angle: jax.Array | float = _real(math.radians(20.0), "deg", "pressure_angle_deg")
+    addendum: jax.Array | float = _real(1.0)
+    clearance: jax.Array | float = _real(0.25)
+    shift_flex: jax.Array | float = _real(0.0)
+    shift_circular: jax.Array | float = _real(0.0)
+    deformation: jax.Array | float = _real(1.0)
+    wave_generator: str = _static("four_roller")
+    roller_angle: jax.Array | float = _real(math.radians(30.0), "deg", "roller_angle_deg")
+    rim_thickness: jax.Array | float = _real(0.3, "mm")
 
     def __post_init__(self):
         for name in REAL_FIELDS:
@@ -73,6 +73,34 @@ class Design:
                 object.__setattr__(self, name, float(value))
         validate_design(self)
 
+    @classmethod
+    def unchecked(cls, base: Design | None = None, **fields) -> Design:
+        """A design with ``fields`` over ``base`` (default: the seed), without validation.
+
+        Leaves may be tracers, cotangents, batches holding invalid elements or sentinel
+        objects; nothing is converted or checked. Check such a design with
+        :func:`swgjax.violations` before computing with it.
+        """
+        design = object.__new__(cls)
+        for f in dataclasses.fields(cls):
+            default = f.default if base is None else getattr(base, f.name)
+            object.__setattr__(design, f.name, fields.pop(f.name, default))
+        if fields:
+            raise TypeError(f"unknown design field(s) {', '.join(sorted(fields))}: allowed are {', '.join(FIELDS)}")
+        return design
+
+
+FIELDS = tuple(f.name for f in dataclasses.fields(Design))
+"""Every field of :class:`Design`, in declaration order."""
+REAL_FIELDS = tuple(f.name for f in dataclasses.fields(Design) if not f.metadata["static"])
+"""The real (traced, differentiable) fields."""
+STATIC_FIELDS = tuple(f.name for f in dataclasses.fields(Design) if f.metadata["static"])
+"""The static fields: tooth counts and the wave-generator kind."""
+FILE_UNITS = {f.name: f.metadata["unit"] for f in dataclasses.fields(Design)}
+"""Unit of each field in files and reports ("deg" fields are rad in the library)."""
+FILE_KEYS = {f.name: f.metadata["key"] or f.name for f in dataclasses.fields(Design)}
+"""Key of each field in design files and configs (``pressure_angle_deg``, ...)."""
+
 
 def _flatten(design: Design):
     children = [(jax.tree_util.GetAttrKey(n), getattr(design, n)) for n in REAL_FIELDS]
@@ -80,11 +108,7 @@ def _flatten(design: Design):
 
 
 def _unflatten(static, leaves) -> Design:
-    # No validation here: leaves may be tracers, cotangents, batched or sentinel objects.
-    design = object.__new__(Design)
-    for name, value in zip(STATIC_FIELDS + REAL_FIELDS, (*static, *leaves)):
-        object.__setattr__(design, name, value)
-    return design
+    return Design.unchecked(**dict(zip(STATIC_FIELDS, static)), **dict(zip(REAL_FIELDS, leaves)))
 
 
 jax.tree_util.register_pytree_with_keys(Design, _flatten, _unflatten)

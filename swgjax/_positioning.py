@@ -20,10 +20,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._options import POSITIONINGS, Options
 from ._safe import safe_arcsin
 from ._wave_generator import displacement
-
-POSITIONINGS = ("linear", "ivanov", "displacement", "arclength")
 
 
 class Root(NamedTuple):
@@ -33,14 +32,6 @@ class Root(NamedTuple):
     phi1: jax.Array  # polar angle of the root point, rad
     mu: jax.Array  # tilt of the tooth axis from the radius vector, rad
     residual: jax.Array  # |A(φ_1) − r_m φ| of the arc-length solve, mm (0 otherwise)
-
-
-class Solver(NamedTuple):
-    """Settings of the arc-length root solve (static)."""
-
-    newton_iterations: int = 4  # fixed Newton steps from φ_1⁰ = φ + v/r_m
-    quadrature_nodes: int = 16  # Gauss–Legendre nodes per smooth piece of A
-    implicit: bool = True  # gradients by the implicit function theorem (else unrolled)
 
 
 _STEP_NODES = 4  # Gauss–Legendre nodes for the arc length over one Newton step
@@ -80,13 +71,13 @@ def arc_length(design, rm, phi1, nodes: int):
     return _integrate(f, 0.0, split, nodes) + _integrate(f, split, phi1, nodes)
 
 
-def _arclength_phi1(design, rm, phi, solver: Solver):
+def _arclength_phi1(design, rm, phi, options: Options):
     """φ_1 with A(φ_1) = r_m φ by fixed-iteration Newton; returns (φ_1, residual)."""
     v = displacement(design, phi).v
     speed = functools.partial(_speed, design, rm)
 
     def residual_fn(phi1):
-        return arc_length(design, rm, phi1, solver.quadrature_nodes) - rm * phi
+        return arc_length(design, rm, phi1, options.quadrature_nodes) - rm * phi
 
     def newton(f, x0):
         # The full quadrature runs once, at x0; each step then adds the arc length over
@@ -97,20 +88,22 @@ def _arclength_phi1(design, rm, phi, solver: Solver):
             x_new = x - fx / _speed(design, rm, x)
             return x_new, fx + _integrate(speed, x, x_new, _STEP_NODES)
 
-        return jax.lax.fori_loop(0, solver.newton_iterations, step, (x0, f(x0)))[0]
+        return jax.lax.fori_loop(0, options.newton_iterations, step, (x0, f(x0)))[0]
 
     x0 = phi + v / rm
-    if solver.implicit:
+    if options.implicit:
         phi1 = jax.lax.custom_root(residual_fn, x0, newton, lambda g, y: y / g(1.0))
     else:
         phi1 = newton(residual_fn, x0)
     return phi1, jnp.abs(residual_fn(phi1))
 
 
-def position(design, rm, phi, positioning: str, solver: Solver = Solver()) -> Root:
-    """Root point of the tooth at undeformed axis angle ``phi`` (rad), for a scalar φ."""
+def position(design, rm, phi, options: Options = Options()) -> Root:
+    """Root point of the tooth at undeformed axis angle ``phi`` (rad, scalar) by the
+    positioning of ``options.method`` (its Newton and quadrature settings for arc length)."""
+    positioning = options.positioning
     if positioning == "arclength":
-        phi1, residual = _arclength_phi1(design, rm, phi, solver)
+        phi1, residual = _arclength_phi1(design, rm, phi, options)
         d = displacement(design, phi1)
         rho = rm + d.w
         return Root(rho, phi1, jnp.arctan2(d.dw, rho), residual)
@@ -124,5 +117,5 @@ def position(design, rm, phi, positioning: str, solver: Solver = Solver()) -> Ro
         return Root(rho, phi1, jnp.arctan2(d.dw, rho), zero)
     if positioning == "ivanov":
         return Root(rho, phi1, d.dw / rm, zero)
-    raise ValueError(f"positioning={positioning!r}: allowed are " + ", ".join(POSITIONINGS))
+    raise AssertionError(f"unhandled positioning {positioning!r} of {POSITIONINGS}")
 

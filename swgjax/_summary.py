@@ -1,8 +1,7 @@
 """Per-design summaries of a per-tooth backlash result (jit-able, reduce over the last axis).
 
-Conventions: a clearance below −``CONTACT_TOL`` is interference; a tooth is "within t of
-contact" when −``CONTACT_TOL`` ≤ j ≤ t. The tolerance (1e-9 mm) absorbs round-off at exact
-contact, e.g. at φ = 0 where the undeformed-like mesh touches at the pitch point.
+Conventions (:data:`swgjax.CONTACT_TOL`): a clearance below −CONTACT_TOL is interference; a
+tooth is "within t of contact" when −CONTACT_TOL ≤ j ≤ t.
 """
 
 from __future__ import annotations
@@ -13,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-CONTACT_TOL = 1e-9  # mm
+from ._units import CONTACT_TOL
 
 
 class FlankSummary(NamedTuple):
@@ -24,6 +23,11 @@ class FlankSummary(NamedTuple):
     interfering: jax.Array  # count of engaged teeth with j < −CONTACT_TOL
     within_1um: jax.Array  # count of engaged teeth with −tol ≤ j ≤ 1 µm
     within_5um: jax.Array  # count of engaged teeth with −tol ≤ j ≤ 5 µm
+
+
+def interfering(j, engaged):
+    """Engaged flanks with interference, j < −CONTACT_TOL (``j`` may be NaN where not engaged)."""
+    return engaged & (jnp.where(engaged, j, 0.0) < -CONTACT_TOL)
 
 
 def flank_summary(phi, j, engaged) -> FlankSummary:
@@ -41,7 +45,7 @@ def flank_summary(phi, j, engaged) -> FlankSummary:
     return FlankSummary(
         min=jmin,
         argmin_phi=at,
-        interfering=jnp.sum(engaged & (safe < -CONTACT_TOL), axis=-1),
+        interfering=jnp.sum(interfering(j, engaged), axis=-1),
         within_1um=within(1e-3),
         within_5um=within(5e-3),
     )
@@ -49,8 +53,8 @@ def flank_summary(phi, j, engaged) -> FlankSummary:
 
 def interference_zones(phi, j, engaged) -> list[tuple[float, float]]:
     """Contiguous φ ranges (rad, first and last interfering tooth) with j < −CONTACT_TOL."""
-    phi, j, engaged = (np.asarray(a) for a in (phi, j, engaged))
-    bad = engaged & (np.where(engaged, j, 0.0) < -CONTACT_TOL)
+    phi = np.asarray(phi)
+    bad = np.asarray(interfering(jnp.asarray(j), jnp.asarray(engaged)))
     zones, start = [], None
     for k, b in enumerate(bad):
         if b and start is None:

@@ -7,9 +7,7 @@ validity mask (:func:`valid_mask`) that the pipeline turns into a run-time error
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from types import SimpleNamespace
 from typing import NamedTuple
 
 import jax
@@ -18,11 +16,10 @@ import numpy as np
 
 from . import _profiles, _wave_generator
 from ._geometry import geometry
+from ._units import DEG as _DEG
 
-_DEG = 180 / math.pi
 
-
-class Check(NamedTuple):
+class Condition(NamedTuple):
     """One validity condition over a (possibly batched) design."""
 
     parameter: str  # the design field the user should change
@@ -55,24 +52,24 @@ def static_errors(design) -> list[str]:
     return errors
 
 
-def checks(design, xp=np) -> list[Check]:
+def conditions(design, xp=np) -> list[Condition]:
     """All real-valued validity conditions of ``design``, in the order they are reported."""
     g = geometry(design, xp)
     alpha = design.pressure_angle
     w0s = design.deformation
     out = [
-        Check("module", design.module, design.module > 0, "module > 0 mm"),
-        Check("addendum", design.addendum, design.addendum > 0, "addendum > 0"),
-        Check("clearance", design.clearance, design.clearance >= 0, "clearance >= 0"),
-        Check("rim_thickness", design.rim_thickness, design.rim_thickness > 0, "rim_thickness > 0 mm"),
-        Check("pressure_angle", alpha * _DEG, (alpha > 0) & (alpha < math.pi / 4), "0 < pressure_angle < 45 deg"),
-        Check("deformation", w0s, w0s > 0, "deformation (w0*) > 0"),
+        Condition("module", design.module, design.module > 0, "module > 0 mm"),
+        Condition("addendum", design.addendum, design.addendum > 0, "addendum > 0"),
+        Condition("clearance", design.clearance, design.clearance >= 0, "clearance >= 0"),
+        Condition("rim_thickness", design.rim_thickness, design.rim_thickness > 0, "rim_thickness > 0 mm"),
+        Condition("pressure_angle", alpha * _DEG, (alpha > 0) & (alpha < math.pi / 4), "0 < pressure_angle < 45 deg"),
+        Condition("deformation", w0s, w0s > 0, "deformation (w0*) > 0"),
     ]
     if design.wave_generator == "four_roller":
         beta = design.roller_angle
         limit = _wave_generator.BETA_LIMIT
         out.append(
-            Check(
+            Condition(
                 "roller_angle",
                 beta * _DEG,
                 (beta >= 0) & (beta < limit),
@@ -80,7 +77,7 @@ def checks(design, xp=np) -> list[Check]:
             )
         )
     out.append(
-        Check(
+        Condition(
             "rim_thickness",
             design.rim_thickness,
             g.rin > 0,
@@ -92,7 +89,7 @@ def checks(design, xp=np) -> list[Check]:
     ratio = _wave_generator.minimum_ratio(design.wave_generator, design.roller_angle, xp)
     w0s_max = g.rm / (design.module * -ratio)
     out.append(
-        Check(
+        Condition(
             "deformation",
             w0s,
             w0s < w0s_max,
@@ -103,7 +100,7 @@ def checks(design, xp=np) -> list[Check]:
     )
     tip_thickness = 2 * g.ra1 * _profiles.fs_half_angle(g, alpha, g.ra1, xp)
     out.append(
-        Check(
+        Condition(
             "addendum",
             design.addendum,
             (g.ra1 > g.rb1) & (tip_thickness > 0),
@@ -114,7 +111,7 @@ def checks(design, xp=np) -> list[Check]:
         )
     )
     out.append(
-        Check(
+        Condition(
             "addendum",
             design.addendum,
             g.ra2 > g.rb2,
@@ -125,7 +122,7 @@ def checks(design, xp=np) -> list[Check]:
     )
     root_width = 2 * g.rf2 * _profiles.cs_half_angle(g, alpha, g.rf2, xp)
     out.append(
-        Check(
+        Condition(
             "clearance",
             design.clearance,
             root_width > 0,
@@ -136,15 +133,6 @@ def checks(design, xp=np) -> list[Check]:
         )
     )
     return out
-
-
-def _as_numpy(design) -> SimpleNamespace:
-    """The design's fields as float numpy arrays, without re-running the constructor."""
-    values = {f.name: getattr(design, f.name) for f in dataclasses.fields(design)}
-    for name, value in values.items():
-        if not isinstance(value, (str, int, np.integer)):
-            values[name] = np.asarray(value, dtype=float)
-    return SimpleNamespace(**values)
 
 
 def is_concrete(design) -> bool:
@@ -168,10 +156,10 @@ def violations(design) -> list[tuple[int | None, str]]:
     static = static_errors(design)
     if static:
         return [(None, msg) for msg in static]
-    leaves = _as_numpy(design)
+    leaves = jax.tree_util.tree_map(lambda x: np.asarray(x, dtype=float), design)
     out = []
     with np.errstate(all="ignore"):
-        found = checks(leaves, np)
+        found = conditions(leaves, np)
         shape = np.broadcast_shapes(*(np.shape(c.ok) for c in found))
         reported = np.zeros(shape, bool)
         for c in found:
@@ -206,6 +194,6 @@ def validate_design(design) -> None:
 def valid_mask(design):
     """Boolean validity of a (possibly traced or batched) design: the same conditions."""
     ok = jnp.asarray(True)
-    for c in checks(design, jnp):
+    for c in conditions(design, jnp):
         ok = ok & c.ok
     return ok

@@ -42,7 +42,7 @@ def test_compare_design_file_and_method_names(capsys, tmp_path):
     assert list(payload["methods"]) == ["arclength:tip", "shen"]
     assert payload["design"]["wave_generator"] == "cosine"
     d = swgjax.load_design(path)
-    r = swgjax.backlash(d, method="shen", flank_samples=8)
+    r = swgjax.backlash(d, options=swgjax.Options("shen", flank_samples=8))
     np.testing.assert_allclose(payload["methods"]["shen"]["j_minus_mm"][:30], np.asarray(r.j_minus)[:30], atol=1e-15)
 
 

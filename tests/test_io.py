@@ -30,7 +30,8 @@ def test_missing_keys_take_seed_values_and_angles_are_degrees(tmp_path):
 @pytest.mark.parametrize(
     "text,fragment",
     [
-        ("pressure_angle = 0.3\n", "unknown design key(s) pressure_angle"),
+        ("pressure_angle = 0.3\n", "unknown design key 'pressure_angle'"),
+        ("", "the design file is empty"),
         ("z_flex = 140.5\n", "z_flex=140.5"),
         ('module = "big"\n', "module='big'"),
         ("deformation = -1.0\n", "deformation=-1"),

@@ -87,7 +87,7 @@ def test_same_config_and_seed_give_the_same_result():
 
 
 def test_adam_decreases_the_objective():
-    tip = Objective(method="arclength:tip")  # cheaper to compile; the driver is the subject here
+    tip = Objective(options=swgjax.Options("arclength:tip", masked=False))  # cheaper to compile; the driver is the subject here
     r = optimize(CONFIG.space, tip, Settings(name="adam", steps=50, learning_rate=0.05), progress=False)
     assert r.objective < r.initial_objective / 10 and r.steps == 50 and r.reason == "max steps"
 

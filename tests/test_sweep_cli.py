@@ -36,9 +36,7 @@ def test_sweep_command_writes_arrays_csv_and_plots(tmp_path, capsys):
         assert (out / name).stat().st_size > 0
     data = np.load(out / "sweep.npz")
     direct = swgjax.sweep(
-        swgjax.sample({"deformation": (0.9, 1.2), "pressure_angle": (math.radians(18), math.radians(24))}, 3, "grid"),
-        method="linear:tip",
-    )
+        swgjax.sample({"deformation": (0.9, 1.2), "pressure_angle": (math.radians(18), math.radians(24))}, 3, "grid"), options=swgjax.Options("linear:tip"))
     np.testing.assert_allclose(data["var_pressure_angle_deg"], np.degrees(direct.values["pressure_angle"]), rtol=1e-15)
     np.testing.assert_array_equal(data["summary_min_plus"], direct.summary["min_plus"])
     rows = list(csv.DictReader(open(out / "sweep.csv")))

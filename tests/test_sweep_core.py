@@ -88,19 +88,19 @@ def test_extra_metric_and_single_compile():
     v1 = swgjax.sample({"deformation": (0.9, 1.1)}, 4, "random", seed=0)
     v2 = swgjax.sample({"deformation": (0.9, 1.1)}, 4, "random", seed=1)
     metrics = {"mean_plus": mean_plus}
-    r1 = swgjax.sweep(v1, method="linear:tip", metrics=metrics, per_tooth=True)
+    r1 = swgjax.sweep(v1, metrics=metrics, per_tooth=True, options=swgjax.Options("linear:tip"))
     n = len(traces)
-    r2 = swgjax.sweep(v2, method="linear:tip", metrics=metrics, per_tooth=True)
+    r2 = swgjax.sweep(v2, metrics=metrics, per_tooth=True, options=swgjax.Options("linear:tip"))
     assert len(traces) == n  # same shapes: no retrace, no recompile
     for r in (r1, r2):
         np.testing.assert_allclose(r.summary["mean_plus"], np.nanmean(r.per_tooth["j_plus"], axis=1), rtol=1e-13)
     with pytest.raises(ValueError, match="taken by a built-in"):
-        swgjax.sweep(v1, method="linear:tip", metrics={"min_plus": mean_plus})
+        swgjax.sweep(v1, metrics={"min_plus": mean_plus}, options=swgjax.Options("linear:tip"))
 
 
 def test_invalid_designs_are_reported_and_skipped():
     values = {"deformation": [1.0, -0.5, 1.1, 1.0], "addendum": [1.0, 1.0, 1.0, 4.0]}
-    r = swgjax.sweep(values, method="linear:tip", per_tooth=True)
+    r = swgjax.sweep(values, per_tooth=True, options=swgjax.Options("linear:tip"))
     assert [i for i, _ in r.invalid] == [1, 3]
     assert "deformation=-0.5" in r.invalid[0][1] and "allowed" in r.invalid[0][1]
     assert r.invalid[1][1].startswith("addendum=4")
@@ -108,11 +108,11 @@ def test_invalid_designs_are_reported_and_skipped():
     assert np.all(np.isnan(r.summary["min_plus"][~r.valid]))
     assert np.all(r.summary["engaged"][~r.valid] == -1)
     assert not r.per_tooth["engaged_plus"][~r.valid].any()
-    ok = swgjax.sweep({"deformation": [1.0, 1.1], "addendum": [1.0, 1.0]}, method="linear:tip")
+    ok = swgjax.sweep({"deformation": [1.0, 1.1], "addendum": [1.0, 1.0]}, options=swgjax.Options("linear:tip"))
     for k in ok.summary:
         np.testing.assert_array_equal(r.summary[k][r.valid], ok.summary[k], err_msg=k)
         assert np.all(np.isfinite(r.summary[k][r.valid]))
-    none = swgjax.sweep({"deformation": [-1.0]}, method="linear:tip")
+    none = swgjax.sweep({"deformation": [-1.0]}, options=swgjax.Options("linear:tip"))
     assert not none.valid.any() and np.isnan(none.summary["min_plus"][0])
 
 
@@ -120,7 +120,7 @@ def test_invalid_designs_are_reported_and_skipped():
     "call, match",
     [
         (lambda: swgjax.sample({}, 4), "empty"),
-        (lambda: swgjax.sample({"deformation": (1.2, 1.2)}, 4), "empty or not finite"),
+        (lambda: swgjax.sample({"deformation": (1.2, 1.2)}, 4), "is empty"),
         (lambda: swgjax.sample({"deformation": (1.3, 0.8)}, 4), "low < high"),
         (lambda: swgjax.sample({"deformation": (0.8, 1.3)}, 0), "count=0"),
         (lambda: swgjax.sample({"deformation": (0.8, 1.3)}, {"deformation": 0}, "grid"), "count"),
@@ -133,8 +133,9 @@ def test_invalid_designs_are_reported_and_skipped():
         (lambda: swgjax.sweep({"deformation": [1.0, np.nan]}), "not finite"),
         (lambda: swgjax.sweep({"deformation": [1.0], "addendum": [1.0, 0.9]}), "common length"),
         (lambda: swgjax.sweep({"deformation": [1.0]}, chunk_size=0), "chunk_size"),
-        (lambda: swgjax.sweep({"deformation": [1.0]}, method="fast"), "method"),
-        (lambda: swgjax.sweep({"deformation": [1.0]}, backlash_options={"flank_samples": 1}), "flank_samples"),
+        (lambda: swgjax.sweep({"deformation": [1.0]}, options=swgjax.Options("fast")), "method"),
+        (lambda: swgjax.sweep({"deformation": [1.0]}, options="shen"), "swgjax.Options"),
+        (lambda: swgjax.sample({"deformation": ("0.8", 1.3)}, 4), "'0.8' is invalid"),
     ],
 )
 def test_bad_input(call, match):

@@ -8,6 +8,7 @@ import pytest
 from scipy import stats
 
 import swgjax
+from swgjax._sweep import _statistics as S
 from swgjax._sweep import _tolerance as T
 from swgjax._sweep._batch import all_leaves, static_fields
 
@@ -15,34 +16,37 @@ SEED = swgjax.seed_design()
 METHOD = "arclength"
 
 
-def _row(design=SEED):
-    _, reduced, sign = T.full_circle(design)
-    return jax.jit(T._row_fn(static_fields(design), tuple(reduced.tolist()), tuple(sign.tolist()), METHOD, ()))
+def _row(design=SEED, options=swgjax.Options(METHOD)):
+    return jax.jit(T._row_fn(static_fields(design), options))
 
 
 def _inputs(eps, zeta, design=SEED):
     x = {k: v[0] for k, v in all_leaves(design, {}, 1).items()}
     z = design.z_flex
-    return dict(x, eps=np.full(z, eps), zeta=np.full(z, zeta))
+    return dict(x, phi=T.full_circle(design), eps=np.full(z, eps), zeta=np.full(z, zeta))
 
 
-def test_full_circle_maps_all_teeth_onto_the_quarter():
-    phi, reduced, sign = T.full_circle(SEED)
-    assert len(phi) == 140 and np.all((reduced >= 0) & (reduced <= math.pi / 2 + 1e-12))
-    quarter = swgjax.tooth_angles(SEED)
-    # every reduced angle is a quarter tooth; rotation by π keeps the sign, the mirror flips it
-    assert np.allclose(np.min(np.abs(reduced[:, None] - quarter[None]), axis=1), 0, atol=1e-12)
-    np.testing.assert_array_equal(sign[:70], sign[70:])
-    assert np.sum(sign < 0) == 2 * 34
+def test_nominal_study_equals_backlash_bit_for_bit():
+    """The one per-tooth function: the study's nominal row is backlash() on its teeth in [0, π/2]."""
+    options = swgjax.Options("arclength")
+    r = swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=1e-3), 2, options=options)
+    b = swgjax.backlash(SEED, options=options)
+    n = len(b.phi)
+    np.testing.assert_array_equal(T.full_circle(SEED)[:n], np.asarray(b.phi))
+    for key in ("j_plus", "j_minus"):
+        assert np.array_equal(r.nominal[key][:n], np.asarray(getattr(b, key)), equal_nan=True), key
 
 
 def test_zero_offsets_reproduce_backlash_on_all_teeth():
-    b = swgjax.backlash(SEED, method=METHOD)
+    b = swgjax.backlash(SEED, options=swgjax.Options(METHOD))
     out = _row()(_inputs(0.0, 0.0))
-    _, reduced, sign = T.full_circle(SEED)
-    k = np.rint(reduced / (2 * math.pi / 140)).astype(int)  # quarter index of each tooth
-    want_plus = np.where(sign > 0, np.asarray(b.j_plus)[k], np.asarray(b.j_minus)[k])
-    want_minus = np.where(sign > 0, np.asarray(b.j_minus)[k], np.asarray(b.j_plus)[k])
+    # tooth k ↦ its quarter tooth: rotation by π keeps the flanks, the mirror swaps them
+    phi = T.full_circle(SEED)
+    q = np.asarray(swgjax.reduce_angle(phi))
+    k = np.rint(np.abs(q) / (2 * math.pi / 140)).astype(int)
+    mirrored = q < -1e-12
+    want_plus = np.where(mirrored, np.asarray(b.j_minus)[k], np.asarray(b.j_plus)[k])
+    want_minus = np.where(mirrored, np.asarray(b.j_plus)[k], np.asarray(b.j_minus)[k])
     np.testing.assert_allclose(out["j_plus"], want_plus, rtol=0, atol=1e-13)
     np.testing.assert_allclose(out["j_minus"], want_minus, rtol=0, atol=1e-13)
     assert int(out["interfering"]) == 4 * 14  # 14 interfering quarter teeth, 4 quarters
@@ -53,8 +57,8 @@ def test_consistent_offsets_equal_a_shifted_tooth():
     eps = 2e-4
     out = _row()(_inputs(eps, eps * 140 / 142))
     phi = swgjax.tooth_angles(SEED)
-    b = swgjax.backlash(SEED, phi=phi + eps, method=METHOD)
-    n = len(phi)  # teeth 0..35 are unmirrored
+    b = swgjax.backlash(SEED, phi=phi + eps, options=swgjax.Options(METHOD))
+    n = len(phi)
     np.testing.assert_allclose(out["j_plus"][:n], np.asarray(b.j_plus), rtol=0, atol=1e-13)
     np.testing.assert_allclose(out["j_minus"][:n], np.asarray(b.j_minus), rtol=0, atol=1e-13)
 
@@ -84,7 +88,7 @@ def test_w0_only_study_agrees_with_a_sweep_of_the_same_designs():
 
 def test_invalid_samples_are_reported_and_left_out():
     # σ of w0 so large that some samples get w0 <= 0
-    r = swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=0.2), 16, seed=0, method="linear:tip")
+    r = swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=0.2), 16, seed=0, options=swgjax.Options("linear:tip"))
     assert 0 < len(r.invalid) < 16
     assert all(reason.startswith("deformation=") for _, reason in r.invalid)
     assert np.all(r.deviations["w0"][[i for i, _ in r.invalid]] <= -SEED.deformation * SEED.module)
@@ -98,21 +102,21 @@ def test_invalid_samples_are_reported_and_left_out():
 def test_binomial_intervals_against_closed_forms():
     z = stats.norm.ppf(0.975)
     for n in (10, 100, 1000):
-        w = T.wilson(0, n)
+        w = S.wilson(0, n)
         assert w.low == 0 and w.high == pytest.approx(z * z / (n + z * z), rel=1e-12)
-        cp = T.clopper_pearson(0, n)
+        cp = S.clopper_pearson(0, n)
         assert cp.low == 0 and cp.high == pytest.approx(1 - 0.025 ** (1 / n), rel=1e-10)
-        cp = T.clopper_pearson(n, n)
+        cp = S.clopper_pearson(n, n)
         assert cp.high == 1 and cp.low == pytest.approx(0.025 ** (1 / n), rel=1e-10)
-    w = T.wilson(30, 100)
-    assert w.low < 0.3 < w.high and T.clopper_pearson(30, 100).low < w.low  # exact is wider
+    w = S.wilson(30, 100)
+    assert w.low < 0.3 < w.high and S.clopper_pearson(30, 100).low < w.low  # exact is wider
 
 
 def test_quantile_interval_covers_the_true_median():
     rng = np.random.default_rng(0)
     reps, hits = 2000, 0
     for _ in range(reps):
-        iv = T.quantile_interval(rng.random(41), 0.5)
+        iv = S.quantile_interval(rng.random(41), 0.5)
         hits += iv.low <= 0.5 <= iv.high
     assert hits / reps >= 0.94  # distribution-free: coverage >= 95% up to sampling error
 
@@ -122,12 +126,12 @@ def test_quantile_interval_covers_the_true_median():
     [
         (lambda: swgjax.Tolerances(w0=-1e-3), "w0=-0.001"),
         (lambda: swgjax.Tolerances(pitch_flex=math.inf), "pitch_flex"),
-        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 0), "samples=0"),
-        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4, confidence=1.0), "confidence"),
+        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=1e-3), 0), "samples=0"),
+        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=1e-3), 4, confidence=1.0), "confidence"),
         (lambda: swgjax.tolerance_study(SEED, {"w0": 1e-3}, 4), "Tolerances"),
-        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4, method="exact"), "method"),
-        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4, backlash_options={"flank_samples": 1}), "flank_samples"),
-        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4, backlash_options={"check": False}), "allowed are"),
+        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=1e-3), 4, options=swgjax.Options("exact")), "method"),
+        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=1e-3), 4, options=swgjax.Options(masked=False)), "masked=True"),
+        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4), "tolerances are all 0"),
     ],
 )
 def test_bad_input(call, match):

@@ -88,14 +88,29 @@ def test_invalid_tree_mapped_design_is_caught_before_tracing():
         (dict(method="foo"), "method='foo'"),
         (dict(flank_samples=1), "flank_samples=1"),
         (dict(tau=0.0), "tau=0.0"),
+        (dict(tau="1e-4"), "tau='1e-4'"),
         (dict(newton_iterations=-1), "newton_iterations=-1"),
-        (dict(phi=np.array([0.1, np.nan])), "phi contains non-finite"),
+        (dict(implicit=1), "implicit=1"),
     ],
 )
-def test_bad_backlash_arguments(kwargs, fragment):
+def test_bad_options(kwargs, fragment):
     with pytest.raises(ValueError) as info:
-        swgjax.backlash(SEED, **kwargs)
+        swgjax.Options(**kwargs)
     assert fragment in str(info.value)
+
+
+def test_bad_backlash_arguments():
+    with pytest.raises(ValueError, match="phi contains non-finite"):
+        swgjax.backlash(SEED, np.array([0.1, np.nan]))
+    with pytest.raises(TypeError, match=r"options=swgjax.Options\(method=...\)"):
+        swgjax.backlash(SEED, method="shen")  # the removed keyword names its replacement
+    with pytest.raises(TypeError, match="allowed is a swgjax.Options"):
+        swgjax.backlash(SEED, options="shen")
+
+
+def test_options_are_hashable_and_reuse_the_compiled_program():
+    a, b = swgjax.Options("shen", flank_samples=8), swgjax.Options("shen", flank_samples=8)
+    assert a == b and hash(a) == hash(b) and (a.positioning, a.metric) == ("linear", "min")
 
 
 def test_non_engaged_teeth_are_nan_and_do_not_poison_gradients():
@@ -108,6 +123,6 @@ def test_non_engaged_teeth_are_nan_and_do_not_poison_gradients():
         return jnp.sum(jnp.where(res.engaged_plus, res.j_plus, 0.0))
 
     assert np.isfinite(float(jax.grad(masked_total)(1.0)))
-    unmasked = swgjax.backlash(SEED, masked=False)
+    unmasked = swgjax.backlash(SEED, options=swgjax.Options(masked=False))
     assert np.all(np.isfinite(np.asarray(unmasked.j_plus)))
     np.testing.assert_array_equal(np.asarray(unmasked.j_plus)[~out], np.asarray(r.j_plus)[~out])

@@ -8,21 +8,20 @@ are reported instead of being computed into NaNs.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 
 import numpy as np
 
+from .._bounds import check_fields
 from .._design import REAL_FIELDS, STATIC_FIELDS, Design
 from .._validate import violations
-from ._sampling import check_variables
 
 
 def checked_values(values: Mapping) -> tuple[dict[str, np.ndarray], int]:
     """The batch as float arrays of a common length n ≥ 1, and n."""
     if not isinstance(values, Mapping) or not values:
         raise ValueError(f"values={values!r} is empty: allowed is a mapping of design field -> 1-D array")
-    check_variables(values)
+    check_fields(values, "values")
     out = {k: np.asarray(v, dtype=float) for k, v in values.items()}
     lengths = {k: v.shape for k, v in out.items()}
     shapes = set(lengths.values())
@@ -41,10 +40,7 @@ def invalid_designs(base: Design, values: Mapping[str, np.ndarray]) -> list[tupl
     The batch is assembled without running the constructor's validation (which would
     raise at the first invalid element); ``violations`` then reports all of them.
     """
-    batch = object.__new__(Design)
-    for f in dataclasses.fields(Design):
-        object.__setattr__(batch, f.name, values.get(f.name, getattr(base, f.name)))
-    return [(int(i), msg) for i, msg in violations(batch)]
+    return [(int(i), msg) for i, msg in violations(Design.unchecked(base, **values))]
 
 
 def all_leaves(base: Design, values: Mapping[str, np.ndarray], n: int) -> dict[str, np.ndarray]:
@@ -56,7 +52,3 @@ def static_fields(design: Design) -> tuple[tuple[str, object], ...]:
     """The static fields of ``design`` as a hashable tuple (a compile-cache key)."""
     return tuple((f, getattr(design, f)) for f in STATIC_FIELDS)
 
-
-def traced_design(static: tuple, leaves: Mapping) -> Design:
-    """A design from static fields and (traced) real leaves; validated beforehand."""
-    return Design(**dict(static), **{f: leaves[f] for f in REAL_FIELDS})

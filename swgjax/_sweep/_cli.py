@@ -34,7 +34,8 @@ import jax
 import numpy as np
 
 from .._cli_common import add_design_argument, design_from_args, write_json
-from .._io import _ANGLES, design_from_dict, design_to_dict, load_design, read_toml
+from .._io import design_from_dict, design_to_dict, field_of_key, from_file_units, load_design, read_toml, to_file_units
+from .._options import Options
 from ._export import heatmap_figure, pareto_figure, tolerance_figure
 from ._run import sweep
 from ._sampling import sample
@@ -117,10 +118,6 @@ def _callable(spec: str):
     return fn
 
 
-def _field(key: str) -> str:
-    return _ANGLES.get(key, key)
-
-
 def load_config(path) -> dict:
     """Parse and check a sweep config; returns the arguments of sample/sweep and plots."""
     path = Path(path)
@@ -137,11 +134,13 @@ def load_config(path) -> dict:
     variables = cfg.get("variables", {})
     bounds = {}
     for key, pair in variables.items():
-        if key in ("z_flex", "z_circular", "wave_generator") or key not in design_to_dict(base):
-            raise ValueError(f"{path}: [variables] {key!r} is not a real design key: allowed are the TOML design keys except z_flex, z_circular, wave_generator")
+        try:
+            field = field_of_key(key, real=True)
+        except ValueError as e:
+            raise ValueError(f"{path}: [variables] {e}") from None
         if not isinstance(pair, list) or len(pair) != 2:
             raise ValueError(f"{path}: [variables] {key} = {pair!r} is invalid: allowed is [low, high]")
-        bounds[_field(key)] = tuple(math.radians(v) for v in pair) if key in _ANGLES else tuple(pair)
+        bounds[field] = tuple(from_file_units(field, v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in pair)
     s = cfg.get("sweep", {})
     metrics = {name: _callable(spec) for name, spec in cfg.get("metrics", {}).items()}
     plots = cfg.get("plots", {})
@@ -156,12 +155,11 @@ def load_config(path) -> dict:
         sampler=s.get("sampler", "sobol"),
         count=s.get("count", 1024),
         seed=s.get("seed", 0),
-        method=s.get("method", "arclength"),
         chunk_size=s.get("chunk_size", 4096),
-        options={"flank_samples": s["flank_samples"]} if "flank_samples" in s else {},
+        options=Options.from_dict({k: s[k] for k in ("method", "flank_samples") if k in s}, f"{path}: [sweep]"),
         per_tooth=bool(s.get("per_tooth", False)),
         metrics=metrics,
-        heatmaps=[tuple(_field(k) for k in pair) for pair in pairs],
+        heatmaps=[tuple(field_of_key(k) for k in pair) for pair in pairs],
         uniformity=plots.get("uniformity", next(iter(metrics), "spread_plus")),
     )
 
@@ -173,12 +171,11 @@ def run_sweep(args) -> int:
     result = sweep(
         values,
         base=c["base"],
-        method=c["method"],
+        options=c["options"],
         metrics=c["metrics"],
         per_tooth=c["per_tooth"],
         chunk_size=c["chunk_size"],
         progress=not args.no_progress,
-        backlash_options=c["options"],
     )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -202,7 +199,7 @@ def run_sweep(args) -> int:
 
 
 def _display(name, value):
-    return math.degrees(value) if name in _ANGLES.values() else value
+    return to_file_units(name, value)
 
 
 def run_tolerance(args) -> int:
@@ -217,7 +214,7 @@ def run_tolerance(args) -> int:
         roller_angle=math.radians(args.sigma_roller_angle_deg),
     )
     r = tolerance_study(
-        design, tol, args.samples, seed=args.seed, method=args.method, confidence=args.confidence, progress=not args.no_progress
+        design, tol, args.samples, seed=args.seed, options=Options(args.method), confidence=args.confidence, progress=not args.no_progress
     )
     level = f"{100 * r.confidence:g}%"
     p, e = r.probability, r.probability_exact

@@ -13,21 +13,18 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
-from .._io import _ANGLES, design_to_toml
-
-UM = 1e3  # µm per mm
-_KEY = {field: key for key, field in _ANGLES.items()}
+from .._io import design_to_toml, file_label, key_of_field, to_file_units
+from .._units import UM
 
 
 def file_columns(values: dict) -> dict[str, np.ndarray]:
     """The design variables under their TOML keys, angles converted to degrees."""
-    return {_KEY.get(k, k): (np.degrees(v) if k in _KEY else v) for k, v in values.items()}
+    return {key_of_field(k): to_file_units(k, v) for k, v in values.items()}
 
 
 def label(name: str) -> str:
     """Axis label of a design variable in file units."""
-    key = _KEY.get(name, name)
-    return key.replace("_deg", " [deg]") if key.endswith("_deg") else key
+    return file_label(name)
 
 
 def save_npz(result, path) -> None:
@@ -122,7 +119,7 @@ def heatmap_figure(result, x: str, y: str, bins: int | None = None) -> Figure:
 
 
 def _display(v, name):
-    return np.degrees(v) if name in _KEY else v
+    return to_file_units(name, v)
 
 
 def pareto_front(cost: np.ndarray, gain: np.ndarray) -> np.ndarray:

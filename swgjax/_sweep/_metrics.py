@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .._summary import CONTACT_TOL, flank_summary
+from .._summary import flank_summary, interfering
 
 FIELDS = (
     "min_plus",
@@ -65,9 +65,8 @@ def summarize(design, b, metrics=()) -> dict:
     """
     plus = flank_summary(b.phi, b.j_plus, b.engaged_plus)
     minus = flank_summary(b.phi, b.j_minus, b.engaged_minus)
-    bad_plus = b.engaged_plus & (jnp.where(b.engaged_plus, b.j_plus, 0.0) < -CONTACT_TOL)
-    bad_minus = b.engaged_minus & (jnp.where(b.engaged_minus, b.j_minus, 0.0) < -CONTACT_TOL)
-    interfering = jnp.sum(bad_plus | bad_minus, axis=-1)
+    bad = interfering(b.j_plus, b.engaged_plus) | interfering(b.j_minus, b.engaged_minus)
+    teeth_interfering = jnp.sum(bad, axis=-1)
     touching = jnp.sum(b.engaged_plus | b.engaged_minus, axis=-1)
     out = {
         "min_plus": plus.min,
@@ -82,8 +81,8 @@ def summarize(design, b, metrics=()) -> dict:
         "within_5um_plus": plus.within_5um,
         "within_5um_minus": minus.within_5um,
         "engaged": jnp.sum(b.engaged, axis=-1),
-        "interfering": interfering,
-        "interference_fraction": jnp.where(touching > 0, interfering / jnp.maximum(touching, 1), jnp.nan),
+        "interfering": teeth_interfering,
+        "interference_fraction": jnp.where(touching > 0, teeth_interfering / jnp.maximum(touching, 1), jnp.nan),
         "total_play": plus.min + minus.min,
         "spread_plus": _spread(b.j_plus, b.engaged_plus),
         "spread_minus": _spread(b.j_minus, b.engaged_minus),

@@ -9,11 +9,12 @@ from collections.abc import Callable, Mapping
 import jax
 import numpy as np
 
-from .._backlash import backlash, parse_method, tooth_angles
+from .._backlash import backlash, tooth_angles
 from .._design import Design, seed_design
+from .._options import Options
 from . import _export
-from ._batch import all_leaves, checked_values, invalid_designs, static_fields, traced_design
-from ._evaluate import batch_map
+from ._batch import all_leaves, checked_values, invalid_designs, static_fields
+from ._batch_map import batch_map
 from ._metrics import FIELDS, INT_FIELDS, summarize
 
 PER_TOOTH_FIELDS = ("j_plus", "j_minus", "engaged_plus", "engaged_minus")
@@ -26,11 +27,11 @@ class SweepResult:
     Attributes:
         values: ``{field: (n,)}`` the varied design fields (library units: mm, rad).
         base: the design supplying every field that is not varied.
-        method: the backlash method, e.g. ``"arclength"``.
+        options: the backlash options (method and settings).
         phi: (T,) tooth angles evaluated, rad.
         valid: (n,) bool, False for designs that were not evaluated.
         invalid: ``[(index, reason)]`` of those designs, from :func:`swgjax.violations`.
-        summary: ``{name: (n,)}``, see :func:`swgjax._sweep._metrics.summarize`; NaN
+        summary: ``{name: (n,)}``, see :data:`SUMMARY_FIELDS`; NaN
             (floats) or −1 (counts) where ``valid`` is False.
         per_tooth: ``{j_plus, j_minus, engaged_plus, engaged_minus: (n, T)}`` if
             requested, else None (NaN / False where not valid).
@@ -39,13 +40,18 @@ class SweepResult:
 
     values: dict
     base: Design
-    method: str
+    options: Options
     phi: np.ndarray
     valid: np.ndarray
     invalid: list
     summary: dict
     per_tooth: dict | None
     devices: int
+
+    @property
+    def method(self) -> str:
+        """The backlash method of :attr:`options`."""
+        return self.options.method
 
     def save_npz(self, path) -> None:
         """Write every array (and the base design as TOML text) to ``path`` (.npz)."""
@@ -57,13 +63,13 @@ class SweepResult:
 
 
 @functools.lru_cache(maxsize=32)
-def _row_fn(static: tuple, method: str, phi: tuple, options: tuple, metrics: tuple, per_tooth: bool) -> Callable:
+def _row_fn(static: tuple, options: Options, phi: tuple, metrics: tuple, per_tooth: bool) -> Callable:
     """The per-design function (cached so that jit compiles once per configuration)."""
     phi = np.asarray(phi)
 
     def row(leaves):
-        design = traced_design(static, leaves)
-        b = backlash(design, phi, method=method, check=False, **dict(options))
+        design = Design.unchecked(**dict(static), **leaves)
+        b = backlash(design, phi, options, check=False)
         out = summarize(design, b, metrics)
         if per_tooth:
             out.update({k: getattr(b, k) for k in PER_TOOTH_FIELDS})
@@ -72,18 +78,33 @@ def _row_fn(static: tuple, method: str, phi: tuple, options: tuple, metrics: tup
     return row
 
 
+def _checked_phi(base, phi) -> np.ndarray:
+    phi = tooth_angles(base) if phi is None else np.asarray(phi, dtype=float).reshape(-1)
+    if phi.size == 0 or not np.all(np.isfinite(phi)):
+        raise ValueError("phi is empty or not finite: allowed is a non-empty array of finite angles in rad")
+    return phi
+
+
+def _filled(name, shape, n, rows, computed):
+    """The (n, ...) output column ``name``: computed rows, NaN / −1 / False elsewhere."""
+    fill = False if shape.dtype == bool else (-1 if name in INT_FIELDS else np.nan)
+    full = np.full((n,) + shape.shape, fill, shape.dtype)
+    if rows.size:
+        full[rows] = computed[name]
+    return full
+
+
 def sweep(
     values: Mapping,
     *,
     base: Design | None = None,
-    method: str = "arclength",
+    options: Options = Options(),
     phi=None,
     metrics: Mapping[str, Callable] | None = None,
     per_tooth: bool = False,
     chunk_size: int = 4096,
     devices=None,
     progress: bool = False,
-    backlash_options: Mapping | None = None,
 ) -> SweepResult:
     """Backlash summaries of every design of a batch.
 
@@ -91,7 +112,7 @@ def sweep(
         values: ``{design field: 1-D array}``, one common length n; e.g. from
             :func:`swgjax.sample`. Fields not given keep the values of ``base``.
         base: the base design (default: the seed design).
-        method: backlash method (preset or ``"POSITIONING:METRIC"``).
+        options: the backlash method and its settings (:class:`swgjax.Options`).
         phi: tooth angles, rad (default: :func:`swgjax.tooth_angles` of ``base``).
         metrics: extra per-design scalars ``{name: fn(design, backlash)}``, traced like
             the pipeline (e.g. the optimizer's uniformity objective).
@@ -99,8 +120,6 @@ def sweep(
         chunk_size: designs per compiled call; memory is O(chunk_size) plus the outputs.
         devices: JAX devices to shard the batch axis over (default: all).
         progress: show a progress bar over chunks.
-        backlash_options: keyword arguments of :func:`swgjax.backlash`
-            (``flank_samples``, ``tau``, ``newton_iterations``, ``quadrature_nodes``).
 
     Invalid designs are listed in ``result.invalid`` by index and reason and are not
     evaluated; the valid ones are.
@@ -111,58 +130,31 @@ def sweep(
         (16,)
     """
     base = seed_design() if base is None else base
-    parse_method(method)
+    if not isinstance(options, Options):
+        raise ValueError(f"options={options!r} is invalid: allowed is a swgjax.Options")
     values, n = checked_values(values)
-    options = dict(backlash_options or {})
-    reserved = {"method", "check", "phi", "implicit"} & set(options)
-    if reserved:
-        raise ValueError(f"backlash_options {sorted(reserved)} are set by sweep itself: allowed are flank_samples, tau, newton_iterations, quadrature_nodes")
-    phi = tooth_angles(base) if phi is None else np.asarray(phi, dtype=float).reshape(-1)
-    if phi.size == 0 or not np.all(np.isfinite(phi)):
-        raise ValueError("phi is empty or not finite: allowed is a non-empty array of finite angles in rad")
-    jax.eval_shape(lambda: backlash(base, phi[:1], method=method, **options))  # argument errors, now
-
+    phi = _checked_phi(base, phi)
     invalid = invalid_designs(base, values)
     valid = np.ones(n, bool)
     valid[[i for i, _ in invalid]] = False
     rows = np.flatnonzero(valid)
-    row = _row_fn(
-        static_fields(base),
-        method,
-        tuple(phi.tolist()),
-        tuple(sorted(options.items())),
-        tuple((metrics or {}).items()),
-        per_tooth,
-    )
+    row = _row_fn(static_fields(base), options, tuple(phi.tolist()), tuple((metrics or {}).items()), per_tooth)
     leaves = all_leaves(base, values, n)
     shapes = jax.eval_shape(row, {k: v[0] for k, v in leaves.items()})
     computed = {}
     if rows.size:
-        computed = batch_map(
-            row,
-            {k: v[rows] for k, v in leaves.items()},
-            chunk_size=chunk_size,
-            devices=devices,
-            progress=progress,
-            desc="sweep",
-        )
-    summary, teeth = {}, {}
-    order = [*FIELDS, *(metrics or {}), *(PER_TOOTH_FIELDS if per_tooth else ())]
-    for name in order:
-        s = shapes[name]
-        fill = False if s.dtype == bool else (-1 if name in INT_FIELDS else np.nan)
-        full = np.full((n,) + s.shape, fill, s.dtype)
-        if rows.size:
-            full[rows] = computed[name]
-        (teeth if name in PER_TOOTH_FIELDS else summary)[name] = full
+        inputs = {k: v[rows] for k, v in leaves.items()}
+        computed = batch_map(row, inputs, chunk_size=chunk_size, devices=devices, progress=progress, desc="sweep")
+    summary = {k: _filled(k, shapes[k], n, rows, computed) for k in [*FIELDS, *(metrics or {})]}
+    teeth = {k: _filled(k, shapes[k], n, rows, computed) for k in PER_TOOTH_FIELDS} if per_tooth else None
     return SweepResult(
         values=values,
         base=base,
-        method=method,
+        options=options,
         phi=phi,
         valid=valid,
         invalid=invalid,
         summary=summary,
-        per_tooth=teeth if per_tooth else None,
+        per_tooth=teeth,
         devices=len(devices) if devices is not None else jax.device_count(),
     )

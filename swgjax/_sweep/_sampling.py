@@ -7,49 +7,15 @@ points inside the closed bounds ``[low, high]``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 import numpy as np
 from scipy.stats import qmc
 
-from .._design import REAL_FIELDS
+from .._bounds import checked_bounds
+from .._units import integer
 
 SAMPLERS = ("grid", "random", "sobol", "lhs")
-
-
-def check_variables(names) -> None:
-    """Raise ``ValueError`` unless every name is a real design field."""
-    unknown = [n for n in names if n not in REAL_FIELDS]
-    if unknown:
-        raise ValueError(
-            f"unknown design variable(s) {', '.join(map(repr, unknown))}: allowed are the real "
-            f"design fields {', '.join(REAL_FIELDS)}"
-        )
-
-
-def _checked_bounds(bounds: Mapping) -> dict[str, tuple[float, float]]:
-    if not isinstance(bounds, Mapping) or not bounds:
-        raise ValueError(f"bounds={bounds!r} is empty: allowed is a mapping of design field -> (low, high)")
-    check_variables(bounds)
-    out = {}
-    for name, pair in bounds.items():
-        try:
-            low, high = (float(v) for v in pair)
-        except (TypeError, ValueError):
-            raise ValueError(f"bounds[{name!r}]={pair!r} is invalid: allowed is a pair (low, high)") from None
-        if not (math.isfinite(low) and math.isfinite(high) and low < high):
-            raise ValueError(
-                f"bounds[{name!r}]=({low:g}, {high:g}) is empty or not finite: allowed is finite low < high"
-            )
-        out[name] = (low, high)
-    return out
-
-
-def _checked_count(count, what: str) -> int:
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
-        raise ValueError(f"{what}={count!r} is invalid: allowed is an integer >= 1")
-    return int(count)
 
 
 def sample(bounds: Mapping, count, sampler: str = "sobol", seed: int = 0) -> dict[str, np.ndarray]:
@@ -70,7 +36,7 @@ def sample(bounds: Mapping, count, sampler: str = "sobol", seed: int = 0) -> dic
         >>> v["deformation"].shape
         (64,)
     """
-    bounds = _checked_bounds(bounds)
+    bounds = checked_bounds(bounds)
     names = list(bounds)
     low = np.array([bounds[n][0] for n in names])
     high = np.array([bounds[n][1] for n in names])
@@ -81,11 +47,11 @@ def sample(bounds: Mapping, count, sampler: str = "sobol", seed: int = 0) -> dic
             raise ValueError(f"grid count names {sorted(extra)} that are not in bounds ({', '.join(names)})")
         axes = []
         for n, lo, hi in zip(names, low, high):
-            k = _checked_count(per_axis.get(n), f"count[{n!r}]")
+            k = integer(f"count[{n!r}]", per_axis.get(n))
             axes.append(np.linspace(lo, hi, k) if k > 1 else np.array([(lo + hi) / 2]))
         mesh = np.meshgrid(*axes, indexing="ij")
         return {n: m.reshape(-1) for n, m in zip(names, mesh)}
-    n = _checked_count(count, "count")
+    n = integer("count", count)
     if sampler == "random":
         unit = np.random.default_rng(seed).random((n, len(names)))
     elif sampler == "sobol":

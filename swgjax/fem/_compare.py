@@ -19,7 +19,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._backlash import PRESETS, backlash
+from .._backlash import backlash
+from .._options import PRESETS, Options
 from .._geometry import geometry
 from ._mesh import build_mesh
 from ._post import ToothResults, rim_von_mises, tooth_results
@@ -55,11 +56,11 @@ def analytic(design, phi, *, like_for_like: bool = True) -> dict:
     rm = float(geometry(design, np).rm)
     out = {}
     for name, (positioning, metric) in PRESETS.items():
-        own = backlash(design, phi, method=name)
+        own = backlash(design, phi, Options(name))
         if metric == "min":
             mn = own
         elif like_for_like:
-            mn = backlash(design, phi, method=f"{positioning}:min")
+            mn = backlash(design, phi, Options(f"{positioning}:min"))
         else:
             mn = own._replace(j_plus=np.full(np.shape(phi), np.nan), j_minus=np.full(np.shape(phi), np.nan))
         rho, phi1 = np.asarray(own.rho), np.asarray(own.phi1)

@@ -1,0 +1,100 @@
+"""How the backlash is computed: one hashable options object for every entry point.
+
+:class:`Options` is static configuration (strings, counts, flags and the softmin
+temperature): it is hashed into the compile cache, so equal options reuse compiled code.
+Pass it as it is to :func:`swgjax.backlash`, :func:`swgjax.sweep`,
+:func:`swgjax.tolerance_study` and the optimizer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from ._units import integer, number
+
+POSITIONINGS = ("linear", "ivanov", "displacement", "arclength")
+"""Tooth-root positionings (formulation §4)."""
+
+METRICS = ("tip", "min", "softmin", "centerline")
+"""Clearance metrics (formulation §6)."""
+
+PRESETS = {
+    "ivanov": ("ivanov", "centerline"),
+    "shen": ("linear", "min"),
+    "displacement": ("displacement", "tip"),
+    "arclength": ("arclength", "min"),
+}
+"""The seed's four methods as (positioning, metric)."""
+
+
+def parse_method(method: str) -> tuple[str, str]:
+    """(positioning, metric) of a preset name or a ``"POSITIONING:METRIC"`` string."""
+    if isinstance(method, str) and method in PRESETS:
+        return PRESETS[method]
+    positioning, sep, metric = method.partition(":") if isinstance(method, str) else ("", "", "")
+    if not sep or positioning not in POSITIONINGS or metric not in METRICS:
+        raise ValueError(
+            f"method={method!r} is invalid: allowed is a preset ({', '.join(PRESETS)}) or "
+            f"POSITIONING:METRIC with POSITIONING in {{{', '.join(POSITIONINGS)}}} and "
+            f"METRIC in {{{', '.join(METRICS)}}}"
+        )
+    return positioning, metric
+
+
+@dataclasses.dataclass(frozen=True)
+class Options:
+    """Settings of the backlash computation (static, hashable).
+
+    Attributes:
+        method: a preset (``ivanov``, ``shen``, ``displacement``, ``arclength``) or
+            ``"POSITIONING:METRIC"``, e.g. ``"arclength:tip"``.
+        flank_samples: samples along the flank window for ``min`` and ``softmin``
+            (window ends included; ``min`` refines the sampled minimum by Newton).
+        tau: softmin temperature, mm; ``softmin`` ≥ ``min`` − τ·log(flank_samples).
+        newton_iterations: fixed Newton steps of the arc-length root solve.
+        quadrature_nodes: Gauss–Legendre nodes per smooth piece of the arc length.
+        implicit: arc-length gradients by the implicit function theorem (else unrolled).
+        masked: NaN where a flank is not engaged (default). With ``False`` the fields
+            hold the metric's continuous extension there instead (finite, smooth across
+            the engagement boundary, but not a clearance): for smooth objectives.
+
+    Example:
+        >>> swgjax.backlash(design, options=swgjax.Options("shen", flank_samples=64))
+    """
+
+    method: str = "arclength"
+    flank_samples: int = 32
+    tau: float = 1e-4
+    newton_iterations: int = 4
+    quadrature_nodes: int = 16
+    implicit: bool = True
+    masked: bool = True
+
+    def __post_init__(self):
+        parse_method(self.method)
+        integer("flank_samples", self.flank_samples, 2)
+        integer("newton_iterations", self.newton_iterations, 0)
+        integer("quadrature_nodes", self.quadrature_nodes, 1)
+        object.__setattr__(self, "tau", number("tau", self.tau, low=0.0, low_open=True, unit="mm"))
+        for name in ("implicit", "masked"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}={getattr(self, name)!r} is invalid: allowed is true or false")
+
+    @property
+    def positioning(self) -> str:
+        """The tooth-root positioning of :attr:`method`."""
+        return parse_method(self.method)[0]
+
+    @property
+    def metric(self) -> str:
+        """The clearance metric of :attr:`method`."""
+        return parse_method(self.method)[1]
+
+    @classmethod
+    def from_dict(cls, values: dict, where: str = "options") -> Options:
+        """Options from a config table (unknown keys are an error naming ``where``)."""
+        allowed = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(values) - set(allowed))
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}: allowed are {', '.join(allowed)}")
+        return cls(**values)
