@@ -55,10 +55,9 @@ def grid_values(n):
 def batched_design(w0, beta):
     """The seed design with arrays w0*, β (other leaves broadcast); validated concretely."""
     import swgjax
-    from swgjax._design import REAL_FIELDS
 
     seed = swgjax.seed_design()
-    fields = {f: np.full(w0.shape, float(getattr(seed, f))) for f in REAL_FIELDS}
+    fields = {f: np.full(w0.shape, float(getattr(seed, f))) for f in swgjax.REAL_FIELDS}
     fields.update(deformation=w0, roller_angle=beta)
     design = dataclasses.replace(seed, **fields)
     bad = swgjax.violations(design)
@@ -67,15 +66,15 @@ def batched_design(w0, beta):
     return design
 
 
-def jax_functions(method=METHOD, **options):
-    """name -> function of one design (to be vmapped), for ``swgjax.backlash(method, **options)``."""
+def jax_functions(options=None):
+    """name -> function of one design (to be vmapped), for ``swgjax.backlash(design, options=options)``."""
     import jax
     import jax.numpy as jnp
 
     import swgjax
 
     def run(design):
-        return swgjax.backlash(design, check=False, **options, options=swgjax.Options(method))
+        return swgjax.backlash(design, options=options or swgjax.Options(METHOD), check=False)
 
     def forward(design):
         b = run(design)
@@ -181,7 +180,7 @@ VARIANTS = {
         method="arclength:min", newton_iterations=3, quadrature_nodes=12
     ),
 }
-"""Variants timed by ``--variants``: where the gradient's cost goes."""
+"""Variants timed by ``--variants`` (keyword arguments of ``swgjax.Options``): where the gradient's cost goes."""
 
 WORK = {
     "forward": "j+, j-",
@@ -227,13 +226,13 @@ def main(argv=None) -> None:
     teeth = len(swgjax.tooth_angles(design))
     print(
         f"work: {args.designs} designs (w0* {W0_RANGE[0]}..{W0_RANGE[1]}, β {BETA_RANGE_DEG[0]:.0f}..{BETA_RANGE_DEG[1]:.0f}°"
-        f" grid) × {teeth} teeth; swgjax.backlash defaults (flank_samples=32, {swgjax.Solver()}); "
+        f" grid) × {teeth} teeth; swgjax.backlash defaults ({swgjax.Options(METHOD)}); "
         f"steady = median of {args.repeats}"
     )
     if args.variants:
         rows = []
         for label, options in VARIANTS.items():
-            fns = jax_functions(**options)
+            fns = jax_functions(swgjax.Options(**options))
             (fc, fs, _), (gc, gs, _) = (time_jax(fns[k], design, args.repeats) for k in ("forward", "jacfwd"))
             n = args.designs * teeth
             rows.append((label + " forward", f"{args.designs}×{teeth}", f"{fc:.1f}", f"{fs:.4f}", n / fs, "1 (base)"))
