@@ -13,6 +13,7 @@ from swgjax._cli_common import add_design_argument, design_from_args, json_list,
 
 from ._check import Check, check
 from ._config import config_from_dict, load_config
+from ._figures import optimization_figure
 from ._optimize import optimize
 from ._result import Result
 
@@ -100,30 +101,8 @@ def to_json(result: Result) -> dict:
 
 
 def plot(result: Result, before: Check, after: Check, path) -> None:
-    """j₊ and j₋ (µm) against φ before and after, and the objective and gradient history."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
-    for ax, key, title in ((axes[0], "j_plus", "$j_+$ (working flank)"), (axes[1], "j_minus", "$j_-$")):
-        for label, c, style in (("before", before, "o--"), ("after", after, "o-")):
-            ax.plot(np.degrees(c.backlash.phi), getattr(c.backlash, key) * 1e3, style, ms=3, label=label)
-        ax.axhline(0, color="k", lw=0.8)
-        ax.set(xlabel="φ [deg]", ylabel="clearance [µm]", title=title)
-        ax.grid(alpha=0.3)
-        ax.legend()
-    steps = np.arange(1, len(result.history["objective"]) + 1)
-    gap = np.asarray(result.history["objective"]) - result.objective  # ≥ 0; the objective may be < 0
-    axes[2].semilogy(steps[gap > 0], gap[gap > 0], label="objective − final")
-    axes[2].semilogy(steps, result.history["grad_norm"], label="‖∇u f‖")
-    axes[2].set(xlabel="step", title="convergence")
-    axes[2].grid(alpha=0.3)
-    axes[2].legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    """Save :func:`optimization_figure` as ``path`` (PNG, 120 dpi)."""
+    optimization_figure(result, before, after).savefig(path, dpi=120)
 
 
 def validate(design) -> str:

@@ -8,6 +8,7 @@ import numpy as np
 
 from ._backlash import PRESETS, backlash, parse_method
 from ._cli_common import add_design_argument, design_from_args, json_list, write_json
+from ._figures import backlash_figure
 from ._io import design_to_dict
 from ._summary import flank_summary, interference_zones
 
@@ -82,26 +83,8 @@ def format_summary(name, res) -> str:
 
 
 def plot(results, path) -> None:
-    """j+ and j− (µm) against φ (deg) for every method, in two panels."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
-    for name, r in results.items():
-        deg = np.degrees(r.phi)
-        axes[0].plot(deg, r.j_plus * UM, "o-", ms=3, label=name)
-        axes[1].plot(deg, r.j_minus * UM, "o-", ms=3, label=name)
-    for ax, title in zip(axes, ("$j_+$ (flank facing +φ)", "$j_-$")):
-        ax.axhline(0, color="k", lw=0.8)
-        ax.set(xlabel="φ [deg]", title=title)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("clearance [µm]")
-    axes[1].legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    """Save :func:`backlash_figure` of ``results`` as ``path`` (PNG, 120 dpi)."""
+    backlash_figure(results).savefig(path, dpi=120)
 
 
 def to_json(design, results) -> dict:

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 from .._cli_common import add_design_argument, design_from_args, write_json
 from ._compare import deviation_table, run_study, verdicts
+from ._figures import study_figures
 from ._inp import write_inp
 from ._mesh import LEVELS, Resolution, build_mesh
 from ._post import rim_von_mises, tooth_results
@@ -19,7 +21,6 @@ from ._report import (
     format_stress,
     format_teeth,
     format_verdicts,
-    plot_study,
     study_payload,
 )
 from ._solve import Material, solve_linear, solve_nonlinear
@@ -128,8 +129,11 @@ def run_validate(args) -> int:
     ver = verdicts(study)
     print(format_verdicts(ver))
     if args.plot_dir:
-        for path in plot_study(study, args.plot_dir):
-            print(f"wrote {path}")
+        directory = Path(args.plot_dir)
+        directory.mkdir(parents=True, exist_ok=True)
+        for name, fig in study_figures(study).items():
+            fig.savefig(directory / f"{name}.png", dpi=120)
+            print(f"wrote {directory / name}.png")
     if args.json:
         write_json(args.json, study_payload(study, dev, ver))
         print(f"wrote {args.json}")

@@ -1,4 +1,4 @@
-"""Text tables, figures and the JSON payload of the FEM model and the validation study."""
+"""Text tables and the JSON payload of the FEM model and the validation study."""
 
 from __future__ import annotations
 
@@ -140,74 +140,3 @@ def format_linear_vs_nonlinear(study) -> str:
 def format_verdicts(verdicts) -> str:
     return "\n".join(f"[{'HELD' if v['held'] else 'NOT HELD'}] {v['claim']}: {v['text']}" for v in verdicts)
 
-
-def plot_study(study, directory) -> list[str]:
-    """Write the three figures into ``directory``; returns their paths."""
-    import os
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    os.makedirs(directory, exist_ok=True)
-    fem, lin = study.fem["nonlinear"], study.fem["linear"]
-    deg = np.degrees(fem.phi)
-    paths = []
-
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharey=True)
-    for ax, jp, label in ((axes[0], "j_plus", "$j_+$"), (axes[1], "j_minus", "$j_-$")):
-        for n, r in study.methods.items():
-            ax.plot(deg, getattr(r, jp) * UM, "o-", ms=3, lw=1, label=n)
-        ax.plot(deg, getattr(fem, jp) * UM, "k-", lw=2, label="FEM nonlinear, tip")
-        ax.plot(deg, getattr(fem, jp + "_min") * UM, "k--", lw=1.5, label="FEM nonlinear, min")
-        ax.plot(deg, getattr(lin, jp) * UM, "k:", lw=1.5, label="FEM linear, tip")
-        ax.axhline(0, color="gray", lw=0.6)
-        ax.set(xlabel="φ [deg]", title=label)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("clearance [µm]")
-    axes[1].legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(os.path.join(directory, "fem_backlash.png"))
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
-
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharey=True)
-    for n, r in study.methods.items():
-        suffix = "" if OWN_FEM_METRIC[n] == "tip" else "_min"
-        for ax, jp in ((axes[0], "j_plus"), (axes[1], "j_minus")):
-            ax.plot(deg, (getattr(r, jp) - getattr(fem, jp + suffix)) * UM, "o-", ms=3, label=f"{n} vs FEM {OWN_FEM_METRIC[n]}")
-    for ax, t in zip(axes, ("$j_+$ error", "$j_-$ error")):
-        ax.axhline(0, color="gray", lw=0.6)
-        ax.set(xlabel="φ [deg]", title=t)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("$j_{method} - j_{FEM}$ [µm]")
-    axes[1].legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(os.path.join(directory, "fem_backlash_error.png"))
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
-
-    fig, axes = plt.subplots(2, 5, figsize=(18, 6.5), sharex=True)
-    panels = (
-        ("w", UM, "w [µm]"), ("v", UM, "v [µm]"), ("theta_v", 1.0, "θ_v [rad]"), ("phi1", 1.0, "φ_1 [rad]"),
-        ("mu", 1.0, "μ [rad]"),
-    )
-    for col, (field, scale, label) in enumerate(panels):
-        for n in ("displacement", "arclength", "shen"):
-            t = getattr(study.methods[n], field)
-            f = getattr(fem, field)
-            base = fem.phi if field == "phi1" else 0.0  # φ_1 shown as φ_1 − φ
-            axes[0, col].plot(deg, (t - base) * scale, "-", label=n)
-            axes[1, col].plot(deg, (t - f) * scale, "o-", ms=3, label=n)
-        axes[0, col].plot(deg, (getattr(fem, field) - (fem.phi if field == "phi1" else 0.0)) * scale, "k.", label="FEM")
-        axes[0, col].set_title(label if field != "phi1" else "φ_1 − φ [rad]")
-        axes[1, col].set(xlabel="φ [deg]", title="theory − FEM")
-        for ax in axes[:, col]:
-            ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(os.path.join(directory, "fem_fields.png"))
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
-    return paths

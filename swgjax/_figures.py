@@ -1,0 +1,58 @@
+"""Per-tooth clearance figures, and the panel set-up the other figure modules share.
+
+The figure functions of swgjax and optim return a :class:`matplotlib.figure.Figure` built
+without pyplot: nothing is shown or saved and no global matplotlib state (backend,
+rcParams, pyplot's figure list) is touched. Save with ``fig.savefig(path)``; a notebook
+with ``%matplotlib inline`` displays a returned figure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+UM = 1e3  # µm per mm
+PHI = "φ [deg]"
+FLANKS = ("$j_+$ (flank facing +φ)", "$j_-$ (flank facing −φ)")
+
+
+def panels(nrows: int, ncols: int, size: tuple[float, float]) -> tuple[Figure, np.ndarray]:
+    """A constrained-layout figure (size in inches) and its (nrows, ncols) axes, y unshared."""
+    fig = Figure(figsize=size, layout="constrained")
+    return fig, fig.subplots(nrows, ncols, squeeze=False)
+
+
+def finish(ax, xlabel: str, ylabel: str, title: str | None = None, zero: bool = True) -> None:
+    """Axis labels (with units), title, grid and, if ``zero``, the line y = 0."""
+    if zero:
+        ax.axhline(0.0, color="0.3", lw=0.8, zorder=1)
+    ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
+    ax.grid(alpha=0.3)
+
+
+def figure_legend(fig: Figure, ax=None, ncols: int = 4) -> None:
+    """One legend below all panels, of the labelled artists of ``ax`` (default: the first axes)."""
+    handles, labels = (ax or fig.axes[0]).get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(ncols, len(labels)), frameon=False)
+
+
+def flank_panels(axes, curves, ylabel: str = "clearance [µm]", titles=FLANKS) -> None:
+    """Draw ``curves`` on the j₊ and j₋ axes and label both.
+
+    ``curves``: (label, φ [rad], j₊ [mm], j₋ [mm], matplotlib format, line kwargs); NaN
+    (a flank out of engagement) leaves a gap.
+    """
+    for label, phi, j_plus, j_minus, fmt, kw in curves:
+        for ax, j in zip(axes, (j_plus, j_minus)):
+            ax.plot(np.degrees(phi), np.asarray(j) * UM, fmt, label=label, **kw)
+    for ax, title in zip(axes, titles):
+        finish(ax, PHI, ylabel, title)
+
+
+def backlash_figure(results: dict) -> Figure:
+    """j₊ and j₋ [µm] against φ [deg] for every method of ``{method: Backlash}``."""
+    fig, axes = panels(1, 2, (11, 4.6))
+    curves = [(name, r.phi, r.j_plus, r.j_minus, "o-", {"ms": 3}) for name, r in results.items()]
+    flank_panels(axes[0], curves)
+    figure_legend(fig)
+    return fig
