@@ -1,4 +1,4 @@
-"""``swgjax sweep`` / ``swgjax tolerance`` commands and the export helpers."""
+"""``swgjax sweep`` / ``swgjax tolerance`` commands, the Pareto front and the heatmap binning."""
 
 import csv
 import math
@@ -8,7 +8,7 @@ import pytest
 
 import swgjax
 from swgjax._cli import main
-from swgjax._sweep import _export
+from swgjax._sweep import _figures, _pareto
 
 CONFIG = """
 [design]
@@ -81,7 +81,7 @@ def test_pareto_front_against_brute_force():
     rng = np.random.default_rng(2)
     cost, gain = rng.random(200), rng.random(200)
     cost[5] = np.nan
-    front = set(_export.pareto_front(cost, gain).tolist())
+    front = set(_pareto.pareto_front(cost, gain).tolist())
     ok = np.isfinite(cost)
     brute = {
         i
@@ -95,5 +95,5 @@ def test_binned_mean_on_a_grid_is_the_grid():
     g = swgjax.sample({"deformation": (0.8, 1.2), "addendum": (0.5, 1.0)}, {"deformation": 4, "addendum": 3}, "grid")
     z = np.arange(12.0)
     x, y = g["deformation"], g["addendum"]
-    grid = _export.binned_mean(x, y, z, _export._edges(x, 24), _export._edges(y, 24))
+    grid = _figures.binned_mean(x, y, z, *_figures.cell_edges(x, y, bins=24))
     np.testing.assert_array_equal(grid, z.reshape(4, 3).T)  # rows = y, columns = x

@@ -35,7 +35,7 @@ import numpy as np
 
 from .._cli_common import add_design_argument, design_from_args, write_json
 from .._io import _ANGLES, design_from_dict, design_to_dict, load_design, read_toml
-from ._export import heatmap_figure, pareto_figure, tolerance_figure
+from ._figures import heatmap_figure, pareto_figure, tolerance_figure
 from ._run import sweep
 from ._sampling import sample
 from ._tolerance import Tolerances, tolerance_study

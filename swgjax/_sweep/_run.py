@@ -11,7 +11,7 @@ import numpy as np
 
 from .._backlash import backlash, parse_method, tooth_angles
 from .._design import Design, seed_design
-from . import _export
+from . import _files
 from ._batch import all_leaves, checked_values, invalid_designs, static_fields, traced_design
 from ._evaluate import batch_map
 from ._metrics import FIELDS, INT_FIELDS, summarize
@@ -49,11 +49,11 @@ class SweepResult:
 
     def save_npz(self, path) -> None:
         """Write every array (and the base design as TOML text) to ``path`` (.npz)."""
-        _export.save_npz(self, path)
+        _files.save_npz(self, path)
 
     def save_csv(self, path) -> None:
         """Write one row per design: variables (TOML keys, degrees), validity, summary."""
-        _export.save_csv(self, path)
+        _files.save_csv(self, path)
 
 
 @functools.lru_cache(maxsize=32)

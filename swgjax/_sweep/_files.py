@@ -1,0 +1,58 @@
+"""Sweep files: the .npz archive and the CSV table of a :class:`SweepResult`.
+
+Files use the design-file conventions: variables are named by their TOML keys with
+angles in degrees (``pressure_angle_deg``); summary values stay in mm and rad.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+
+from .._io import _ANGLES, design_to_toml
+
+_KEY = {field: key for key, field in _ANGLES.items()}
+
+
+def file_columns(values: dict) -> dict[str, np.ndarray]:
+    """The design variables under their TOML keys, angles converted to degrees."""
+    return {_KEY.get(k, k): (np.degrees(v) if k in _KEY else v) for k, v in values.items()}
+
+
+def save_npz(result, path) -> None:
+    """All arrays of a :class:`SweepResult`; variables as ``var_<TOML key>``."""
+    arrays = {f"var_{k}": v for k, v in file_columns(result.values).items()}
+    arrays.update({f"summary_{k}": v for k, v in result.summary.items()})
+    for k, v in (result.per_tooth or {}).items():
+        arrays[f"tooth_{k}"] = v
+    arrays.update(
+        phi=result.phi,
+        valid=result.valid,
+        invalid_index=np.array([i for i, _ in result.invalid], dtype=np.int64),
+        invalid_reason=np.array([r for _, r in result.invalid], dtype=str),
+        base_design_toml=np.array(design_to_toml(result.base)),
+        method=np.array(result.method),
+    )
+    np.savez_compressed(path, **arrays)
+
+
+def save_csv(result, path) -> None:
+    """One row per design: index, variables, valid, summary fields, reason if invalid."""
+    columns = file_columns(result.values)
+    reasons = dict(result.invalid)
+    header = ["index", *columns, "valid", *result.summary, "reason"]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for i in range(len(result.valid)):
+            row = [i, *(repr(float(v[i])) for v in columns.values()), int(result.valid[i])]
+            row += [_cell(v[i]) for v in result.summary.values()]
+            w.writerow(row + [reasons.get(i, "")])
+
+
+def _cell(x) -> str:
+    if np.issubdtype(np.asarray(x).dtype, np.integer):
+        return str(int(x))
+    return "" if not math.isfinite(x) else repr(float(x))
