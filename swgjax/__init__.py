@@ -70,6 +70,7 @@ __version__ = "0.1.0"
 
 _LAZY = {
     "fem": "swgjax.fem",
+    "figures": "swgjax.figures",
     "SweepResult": "swgjax._sweep",
     "ToleranceResult": "swgjax._sweep",
     "Tolerances": "swgjax._sweep",

@@ -46,9 +46,9 @@ def from_file_units(field: str, value):
 
 
 def file_label(field: str) -> str:
-    """Axis or column label of a field in file units, e.g. ``roller_angle [deg]``."""
-    unit = FILE_UNITS[field]
-    return f"{field} [{unit}]" if unit else field
+    """Axis or column label of a field in file units, e.g. ``roller_angle [deg]``,
+    ``deformation [-]`` for a coefficient."""
+    return f"{field} [{FILE_UNITS[field] or '-'}]"
 
 
 def design_from_dict(values: dict, base: Design | None = None) -> Design:

@@ -36,7 +36,7 @@ import numpy as np
 from .._cli_common import add_design_argument, design_from_args, write_json
 from .._io import design_from_dict, design_to_dict, field_of_key, from_file_units, load_design, read_toml, to_file_units
 from .._options import Options
-from ._export import heatmap_figure, pareto_figure, tolerance_figure
+from ._figures import heatmap_figure, pareto_figure, tolerance_figure
 from ._run import sweep
 from ._sampling import sample
 from ._tolerance import Tolerances, tolerance_study

@@ -13,6 +13,7 @@ from ._compare import linear_vs_nonlinear as linear_vs_nonlinear
 from ._compare import method_errors as method_errors
 from ._compare import run_study as run_study
 from ._compare import verdicts as verdicts
+from ._figures import study_figures as study_figures
 from ._inp import inp_text as inp_text
 from ._inp import read_ccx_displacements as read_ccx_displacements
 from ._inp import write_inp as write_inp
