@@ -51,7 +51,7 @@ def reference_teeth(params: dict, objective: Objective):
             r = np.linspace(lo, max(hi, lo), objective.options.flank_samples)
             r_p, theta = ref.flank_point(r, s, rho, phi1, mu, params, geo)
             g = ref.clearance(r_p, theta, s, phi * zf / zb, params, geo)
-            out[row, k] = -objective.options.tau * special.logsumexp(-g / objective.tau) * 1e3
+            out[row, k] = -objective.options.tau * special.logsumexp(-g / objective.options.tau) * 1e3
     return out
 
 
