@@ -51,6 +51,13 @@ def file_label(field: str) -> str:
     return f"{field} [{unit}]" if unit else field
 
 
+def file_column(field: str) -> str:
+    """Column header of a field in tables: its file key, with its file unit in brackets
+    unless the key names it (``module [mm]``, ``pressure_angle_deg``, ``deformation``)."""
+    key, unit = FILE_KEYS[field], FILE_UNITS[field]
+    return f"{key} [{unit}]" if unit and not key.endswith(f"_{unit}") else key
+
+
 def design_from_dict(values: dict, base: Design | None = None) -> Design:
     """A design from a dict of file keys; missing keys take the values of ``base`` (seed)."""
     fields = {}

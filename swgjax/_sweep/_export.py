@@ -13,7 +13,8 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
-from .._io import design_to_toml, file_label, key_of_field, to_file_units
+from .._design import FILE_UNITS
+from .._io import design_to_toml, file_column, file_label, key_of_field, to_file_units
 from .._units import UM
 
 
@@ -45,15 +46,27 @@ def save_npz(result, path) -> None:
 
 
 def save_csv(result, path) -> None:
-    """One row per design: index, variables, valid, summary fields, reason if invalid."""
+    """One row per design: index, variables, valid, summary fields, reason if invalid.
+
+    Headers carry units (``min_plus [mm]``, ``module [mm]``; ``pressure_angle_deg`` names
+    its own; counts and coefficients have none). Angles converted to degrees are written
+    to 12 decimals, so a 15° bound reads 15.0, not 14.999999999999998 (the .npz keeps
+    every bit).
+    """
+    from ._metrics import UNITS
+
     columns = file_columns(result.values)
     reasons = dict(result.invalid)
-    header = ["index", *columns, "valid", *result.summary, "reason"]
+    variables = [file_column(k) for k in result.values]
+    summary = [f"{k} [{UNITS[k]}]" if k in UNITS else k for k in result.summary]
+    header = ["index", *variables, "valid", *summary, "reason"]
+    degrees = [FILE_UNITS[k] == "deg" for k in result.values]
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(header)
         for i in range(len(result.valid)):
-            row = [i, *(repr(float(v[i])) for v in columns.values()), int(result.valid[i])]
+            cells = (repr(round(float(v[i]), 12) if deg else float(v[i])) for v, deg in zip(columns.values(), degrees))
+            row = [i, *cells, int(result.valid[i])]
             row += [_cell(v[i]) for v in result.summary.values()]
             w.writerow(row + [reasons.get(i, "")])
 

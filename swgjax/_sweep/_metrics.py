@@ -33,6 +33,9 @@ FIELDS = (
 )
 """The built-in summary fields, in the order files list them."""
 
+UNITS = {f: "mm" for f in FIELDS if f.startswith(("min_", "total_", "spread_"))} | {f: "rad" for f in FIELDS if f.startswith("argmin_phi")}
+"""Units of the summary fields that have one (counts and fractions have none)."""
+
 INT_FIELDS = tuple(f for f in FIELDS if f.startswith(("interfering", "within_", "engaged")))
 """Summary fields that are counts (stored as int64; −1 for a design that was not evaluated)."""
 
