@@ -1,137 +1,282 @@
 """``swgjax sweep`` and ``swgjax tolerance``: design-space sweeps and tolerance Monte Carlo.
 
-``swgjax sweep --config FILE.toml --out DIR``; the config has the tables
+Both follow the convention of :mod:`swgjax._cli_common`. Configs are TOML; design keys are
+the design-file keys (``pressure_angle_deg``, ``roller_angle_deg``: angles in degrees).
 
-    design = "base.toml"        # optional base design file (relative to the config),
-    [design]                    # ... or its keys inline (TOML design keys); default seed
-    [variables]                 # swept variables, TOML design keys: [low, high]
-    deformation = [0.8, 1.3]
-    pressure_angle_deg = [15.0, 25.0]
-    [sweep]                     # all optional
-    sampler = "sobol"           # grid | random | sobol | lhs
-    count = 1024                # points per axis for grid, else designs
-    seed = 0
-    method = "arclength"
-    chunk_size = 4096
-    flank_samples = 32
-    per_tooth = false
-    [metrics]                   # optional: name = "module:callable", fn(design, backlash)
-    uniformity = "mypackage.metrics:uniformity"
-    [plots]                     # optional
-    heatmaps = [["deformation", "pressure_angle_deg"]]   # default: first two variables
-    uniformity = "uniformity"   # summary field for the Pareto plot (default: first metric, else spread_plus)
+The config of swgjax sweep --config FILE.toml --out DIR:
+
+  design = "base.toml"    # the base design: a design file (relative to this config),
+  [design]                # ... or its keys inline (missing keys: seed values), or else
+                          # --design FILE.toml (not both); default: the seed design
+  [variables]             # required: swept design keys = [low, high] (numbers)
+  deformation = [0.8, 1.3]
+  pressure_angle_deg = [15, 25]
+  [sweep]                 # all optional
+  sampler = "sobol"       # grid | random | sobol | lhs
+  count = 1024            # grid: points per axis (or {key = n, ...}); else designs
+  seed = 0
+  chunk_size = 4096       # designs per compiled call (bounds memory)
+  per_tooth = false       # also store per-tooth clearances in sweep.npz
+  [backlash]              # optional, swgjax.Options: method, flank_samples, tau,
+  method = "arclength"    #   newton_iterations, quadrature_nodes, implicit
+  flank_samples = 32
+  [metrics]               # optional: name = "module:callable", fn(design, backlash) -> scalar
+  uniformity = "mypackage.metrics:uniformity"
+  [plots]                 # optional
+  heatmaps = [["deformation", "pressure_angle_deg"]]  # [variables] key pairs (default: first two)
+  uniformity = "uniformity"  # summary field of pareto.png (default: first metric, else spread_plus)
+
+Security: each [metrics] entry imports its module and calls it, i.e. runs that code
+as running a Python file would. Only use configs you trust.
+
+The optional config of swgjax tolerance --config FILE.toml:
+
+  [tolerances]            # sigmas (>= 0) of the normal deviations, as the --sigma-* flags
+  w0 = 0.002              # wave-generator deformation, mm
+  thickness_flex = 0.0    # FS tooth thickness on r_1, mm
+  space_circular = 0.0    # CS space width on r_2, mm
+  pitch_flex = 0.001      # FS single pitch deviation per tooth, mm of arc on r_1
+  pitch_circular = 0.0    # CS single pitch deviation per space, mm of arc on r_2
+  roller_angle_deg = 0.0  # four-roller contact angle beta, degrees
+  [backlash]              # optional, as for sweep (or --method)
+  method = "arclength"
 """
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import importlib
 import math
-import os
-import sys
+import textwrap
 from pathlib import Path
 
 import jax
 import numpy as np
 
-from .._cli_common import add_design_argument, design_from_args, write_json
-from .._io import design_from_dict, design_to_dict, field_of_key, from_file_units, load_design, read_toml, to_file_units
+from .._bounds import checked_bounds
+from .._cli_common import (
+    Progress,
+    add_config_argument,
+    add_design_argument,
+    add_json_argument,
+    add_out_argument,
+    add_plot_argument,
+    add_quiet_argument,
+    add_renamed,
+    check_outputs,
+    design_from_args,
+    input_file,
+    save_figure,
+    write_json,
+)
+from .._io import design_from_dict, design_to_dict, field_of_key, from_file_units, key_of_field, load_design, read_toml, to_file_units
 from .._options import Options
+from .._rim import DEFAULT_STRAIN_LIMIT, check_rim_strain
+from .._units import UM, integer, number
 from ._export import heatmap_figure, pareto_figure, tolerance_figure
+from ._metrics import FIELDS
 from ._run import sweep
-from ._sampling import sample
+from ._sampling import SAMPLERS, sample
 from ._tolerance import Tolerances, tolerance_study
 
-UM = 1e3
-_TABLES = {
-    "design": None,
-    "variables": None,
-    "sweep": {"sampler", "count", "seed", "method", "chunk_size", "flank_samples", "per_tooth"},
-    "metrics": None,
-    "plots": {"heatmaps", "uniformity"},
+
+def _doc_section(first: str, last: str | None = None) -> str:
+    """The part of the module docstring from ``first`` up to ``last`` (for --help)."""
+    return __doc__[__doc__.index(first) : __doc__.index(last) if last else None].strip()
+
+
+_SWEEP_DOC = _doc_section("The config of swgjax sweep", "The optional config of")
+_TOLERANCE_DOC = _doc_section("The optional config of")
+
+SWEEP_ARTIFACTS = {
+    "sweep.npz": "every array (var_<key> in file units, summary_<field>, tooth_<field>, valid, invalid_*, phi, base design, method)",
+    "sweep.csv": "one row per design (variables by design key, summary fields with their units)",
+    "heatmap_<x>_<y>.png": "min clearance and interference fraction over each [plots] heatmaps pair of keys",
+    "pareto.png": "uniformity against min clearance, Pareto front marked",
 }
+TOLERANCE_ARTIFACTS = {
+    "tolerance.npz": "per-sample clearances, interference counts, validity and deviations",
+    "tolerance.json": "the result (as --json)",
+    "tolerance.png": "the min-clearance histogram (as --plot)",
+}
+
+SWEEP_KEYS = ("sampler", "count", "seed", "chunk_size", "per_tooth")
+BACKLASH_KEYS = ("method", "flank_samples", "tau", "newton_iterations", "quadrature_nodes", "implicit")
+"""The keys of a config's ``[backlash]`` table (:class:`swgjax.Options` less ``masked``)."""
+
+_SWEEP_TABLES = {"design": None, "variables": None, "sweep": SWEEP_KEYS, "backlash": BACKLASH_KEYS, "metrics": None, "plots": ("heatmaps", "uniformity")}
+
+SIGMAS = {
+    "w0": ("w0", "mm", "the WG deformation w0"),
+    "thickness_flex": ("thickness_flex", "mm", "the FS tooth thickness on r_1"),
+    "space_circular": ("space_circular", "mm", "the CS space width on r_2"),
+    "pitch_flex": ("pitch_flex", "mm", "each FS tooth's single pitch deviation (arc on r_1)"),
+    "pitch_circular": ("pitch_circular", "mm", "each CS space's single pitch deviation (arc on r_2)"),
+    "roller_angle_deg": ("roller_angle", "deg", "the four-roller contact angle beta"),
+}
+"""``[tolerances]`` key (and ``--sigma-*`` flag) -> (:class:`swgjax.Tolerances` field, unit, help)."""
+_TOLERANCE_TABLES = {"tolerances": tuple(SIGMAS), "backlash": BACKLASH_KEYS}
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "sweep",
         help="backlash summaries over a sampled design space",
-        description="Evaluate backlash summaries over the design space of --config; write arrays and plots to --out.",
+        description=_lead(
+            "Evaluate backlash summaries over the design space of --config; write arrays and plots to --out. "
+            "--design and --max-rim-strain apply to the base design."
+        )
+        + _SWEEP_DOC,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--config", required=True, metavar="FILE.toml", help="variables, bounds, sampler, count, metrics")
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
+    add_config_argument(p, required=True, what="sweep config: variables and bounds, sampler, backlash options, metrics, plots (format below)")
+    add_design_argument(p)  # the base design if the config names none
+    add_out_argument(p, SWEEP_ARTIFACTS, required=True)
     _common(p)
     p.set_defaults(func=run_sweep)
 
     t = subparsers.add_parser(
         "tolerance",
         help="Monte Carlo of min clearance and interference probability under tolerances",
-        description="Normal deviations of w0, tooth thickness, pitch and beta around a design.",
+        description=_lead(
+            "Normal deviations of w0, tooth thickness, pitch and beta around a design: the interference "
+            "probability and the min clearance, with confidence intervals. Give at least one sigma > 0, by "
+            "--sigma-* flags or the [tolerances] table of --config."
+        )
+        + _TOLERANCE_DOC,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_design_argument(t)
+    add_config_argument(t, what="optional tolerance config: [tolerances] sigmas, [backlash] options (format below)")
     t.add_argument("--samples", type=int, default=1000, metavar="N", help="Monte Carlo samples (default 1000)")
-    t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--method", default="arclength", help="backlash method (default arclength)")
-    t.add_argument("--confidence", type=float, default=0.95, help="interval level (default 0.95)")
-    t.add_argument("--sigma-w0", type=float, default=0.0, metavar="MM", help="sigma of the WG deformation w0, mm")
-    t.add_argument("--sigma-thickness-flex", type=float, default=0.0, metavar="MM", help="sigma of the FS tooth thickness, mm")
-    t.add_argument("--sigma-space-circular", type=float, default=0.0, metavar="MM", help="sigma of the CS space width, mm")
-    t.add_argument("--sigma-pitch-flex", type=float, default=0.0, metavar="MM", help="sigma of each FS tooth's pitch deviation, mm")
-    t.add_argument("--sigma-pitch-circular", type=float, default=0.0, metavar="MM", help="sigma of each CS space's pitch deviation, mm")
-    t.add_argument("--sigma-roller-angle-deg", type=float, default=0.0, metavar="DEG", help="sigma of beta, deg")
-    t.add_argument("--out", metavar="DIR", help="write tolerance.npz, tolerance.json and tolerance.png here")
+    t.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the normal deviates (numpy default_rng; default 0)")
+    t.add_argument("--method", metavar="METHOD", help="backlash method: a preset (ivanov, shen, displacement, arclength) or POSITIONING:METRIC (default arclength, or [backlash] method)")
+    t.add_argument("--confidence", type=float, default=0.95, metavar="C", help="level of every interval, 0 < C < 1 (default 0.95)")
+    for key, (_, unit, what) in SIGMAS.items():
+        t.add_argument(_sigma_flag(key), type=float, metavar=unit.upper(), help=f"sigma of {what}, {unit} (default 0)")
+    add_json_argument(t, "the result (sigmas, interference probability with Wilson and Clopper-Pearson intervals, min clearance statistics)")
+    add_plot_argument(t, "the histogram of the min clearance")
+    add_out_argument(t, TOLERANCE_ARTIFACTS)
     _common(t)
     t.set_defaults(func=run_tolerance)
 
 
+def _lead(text: str) -> str:
+    """A help paragraph wrapped by hand (the raw formatter keeps the config example as is)."""
+    return textwrap.fill(text, 88) + "\n\n"
+
+
+def _sigma_flag(key: str) -> str:
+    return "--sigma-" + key.replace("_", "-")
+
+
 def _common(p) -> None:
-    p.add_argument("--cpu-devices", type=int, metavar="N", help="expose N CPU devices to shard over (e.g. one per core)")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument(
+        "--cpu-devices",
+        type=int,
+        metavar="N",
+        help="shard over N CPU devices (e.g. one per core). The count is fixed when JAX starts: an error if "
+        "JAX already runs with another count in this process (e.g. main() called after other JAX work)",
+    )
+    add_quiet_argument(p)
+    add_renamed(p, "--no-progress", "--quiet")
 
 
-def _set_cpu_devices(n) -> None:
-    """Make ``n`` CPU devices visible: XLA reads the device count once, when JAX starts
-    (``import swgjax`` already starts it), so the command re-executes itself with
-    ``XLA_FLAGS=--xla_force_host_platform_device_count=n`` unless that is already so."""
+def cpu_devices(n):
+    """The ``n`` CPU devices of ``--cpu-devices n`` (None: None, the default devices).
+
+    Sets ``jax_num_cpu_devices``, which JAX reads when its backend starts; once started,
+    the count cannot change, so a different count is a one-line error (never a restart).
+    """
     if n is None:
-        return
-    if n < 1:
-        raise ValueError(f"--cpu-devices={n} is invalid: allowed is an integer >= 1")
-    if jax.default_backend() == "cpu" and jax.device_count() == n:
-        return
-    if os.environ.get(_REEXEC) or jax.default_backend() != "cpu":
-        raise ValueError(f"--cpu-devices={n} cannot be applied: JAX sees {jax.device_count()} {jax.default_backend()} device(s)")
-    flags = os.environ.get("XLA_FLAGS", "")
-    env = dict(os.environ, XLA_FLAGS=f"{flags} --xla_force_host_platform_device_count={n}".strip(), **{_REEXEC: "1"})
-    os.execve(sys.executable, [sys.executable, "-m", "swgjax", *sys.argv[1:]], env)
+        return None
+    n = integer("--cpu-devices", n)
+    try:
+        jax.config.update("jax_num_cpu_devices", n)
+    except RuntimeError:  # the backend has started; fine if it has n CPU devices
+        pass
+    devices = jax.devices("cpu")
+    if len(devices) != n:
+        raise ValueError(
+            f"--cpu-devices={n} cannot be applied: JAX has already started in this process with {len(devices)} "
+            "CPU device(s), and the count is fixed when JAX starts: run the command in a new process"
+        )
+    return devices
 
 
-_REEXEC = "SWGJAX_CPU_DEVICES_SET"
-
-
-def _callable(spec: str):
-    module, sep, name = spec.partition(":")
+def _callable(spec, where: str):
+    module, sep, name = spec.partition(":") if isinstance(spec, str) else ("", "", "")
     if not sep:
-        raise ValueError(f"metric {spec!r} is invalid: allowed is 'module:callable'")
-    fn = getattr(importlib.import_module(module), name, None)
+        raise ValueError(f"{where} = {spec!r} is invalid: allowed is 'module:callable'")
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as e:
+        raise ValueError(f"{where} = {spec!r}: cannot import {module}: {e}") from None
+    fn = getattr(mod, name, None)
     if not callable(fn):
-        raise ValueError(f"metric {spec!r}: {module} has no callable {name!r}")
+        raise ValueError(f"{where} = {spec!r}: {module} has no callable {name!r}")
     return fn
 
 
-def load_config(path) -> dict:
-    """Parse and check a sweep config; returns the arguments of sample/sweep and plots."""
-    path = Path(path)
+def _read_config(path, tables: dict) -> dict:
+    """The TOML config at ``path``, its tables and keys checked against ``tables``."""
+    path = input_file(path, "--config")
     cfg = read_toml(path)
-    unknown = set(cfg) - set(_TABLES)
+    unknown = set(cfg) - set(tables)
     if unknown:
-        raise ValueError(f"{path}: unknown table(s) {sorted(unknown)}: allowed are {', '.join(_TABLES)}")
-    for table, keys in _TABLES.items():
-        extra = keys and set(cfg.get(table, {})) - keys
+        raise ValueError(f"{path}: unknown table(s) {sorted(unknown)}: allowed are {', '.join(tables)}")
+    for table, keys in tables.items():
+        if keys is None or table not in cfg:
+            continue
+        if not isinstance(cfg[table], dict):
+            raise ValueError(f"{path}: {table} = {cfg[table]!r} is invalid: allowed is a [{table}] table")
+        moved = [k for k in cfg[table] if table == "sweep" and k in BACKLASH_KEYS + ("masked",)]
+        if moved:
+            raise ValueError(f"{path}: [sweep] {', '.join(moved)}: the backlash settings moved to a [backlash] table: write them there")
+        extra = set(cfg[table]) - set(keys)
         if extra:
-            raise ValueError(f"{path}: unknown key(s) {sorted(extra)} in [{table}]: allowed are {', '.join(sorted(keys))}")
-    design = cfg.get("design", {})
-    base = load_design(path.parent / design) if isinstance(design, str) else design_from_dict(design)
-    variables = cfg.get("variables", {})
+            raise ValueError(f"{path}: unknown key(s) {sorted(extra)} in [{table}]: allowed are {', '.join(keys)}")
+    return cfg
+
+
+def _options(table: dict, where: str, method: str | None = None) -> Options:
+    """Options of a ``[backlash]`` table (keys :data:`BACKLASH_KEYS`), ``method`` overriding none."""
+    values = dict(table)
+    if method is not None:
+        if "method" in values:
+            raise ValueError(f"the method is given twice: by --method and by {where} method: give one")
+        values["method"] = method
+    try:
+        return Options.from_dict(values, where)
+    except ValueError as e:
+        raise ValueError(f"{where} {e}") from None
+
+
+def _sweep_base(cfg: dict, path: Path, args):
+    """The base design: the config's ``design`` (file or table), else ``--design``, else seed."""
+    if "design" not in cfg:
+        return design_from_args(args)
+    if args.design:
+        raise ValueError(f"the base design is given twice: by --design and by {path} design: give one")
+    design = cfg["design"]
+    if isinstance(design, str):
+        base = load_design(input_file(path.parent / design, f"{path}: design"))
+    elif isinstance(design, dict):
+        try:
+            base = design_from_dict(design)
+        except ValueError as e:
+            raise ValueError(f"{path}: [design] {e}") from None
+    else:
+        raise ValueError(f"{path}: design = {design!r} is invalid: allowed is a file name or a [design] table")
+    check_rim_strain(base, number("--max-rim-strain", args.max_rim_strain, low=0.0, low_open=True))
+    return base
+
+
+def _bounds(variables, path: Path) -> dict:
+    """``{field: (low, high)}`` in library units from ``[variables]`` (file keys and units)."""
+    if not isinstance(variables, dict) or not variables:
+        raise ValueError(f"{path}: [variables] is empty or missing: allowed is at least one design key = [low, high]")
     bounds = {}
     for key, pair in variables.items():
         try:
@@ -140,34 +285,83 @@ def load_config(path) -> dict:
             raise ValueError(f"{path}: [variables] {e}") from None
         if not isinstance(pair, list) or len(pair) != 2:
             raise ValueError(f"{path}: [variables] {key} = {pair!r} is invalid: allowed is [low, high]")
-        bounds[field] = tuple(from_file_units(field, v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in pair)
+        low, high = (number(f"{path}: [variables] {key} {end}", v) for end, v in zip(("low", "high"), pair))
+        if not low < high:
+            raise ValueError(f"{path}: [variables] {key} = {pair!r} is empty: allowed is low < high")
+        bounds[field] = (float(from_file_units(field, low)), float(from_file_units(field, high)))
+    return checked_bounds(bounds, f"{path}: [variables]")
+
+
+def load_config(path, args=None) -> dict:
+    """Parse and check a sweep config; returns the arguments of sample/sweep and plots.
+
+    ``args`` supplies ``--design`` / ``--max-rim-strain`` for the base design (if the config
+    names none); without it the base is the config's design or the seed design.
+    """
+    path = input_file(path, "--config")
+    cfg = _read_config(path, _SWEEP_TABLES)
+    if args is None:
+        args = argparse.Namespace(design=None, max_rim_strain=DEFAULT_STRAIN_LIMIT)
+    variables = cfg.get("variables", {})
+    bounds = _bounds(variables, path)
     s = cfg.get("sweep", {})
-    metrics = {name: _callable(spec) for name, spec in cfg.get("metrics", {}).items()}
+    where = f"{path}: [sweep]"
+    sampler = s.get("sampler", "sobol")
+    if sampler not in SAMPLERS:
+        raise ValueError(f"{where} sampler={sampler!r} is invalid: allowed are {', '.join(SAMPLERS)}")
+    count = s.get("count", 1024)
+    if isinstance(count, dict):
+        if sampler != "grid":
+            raise ValueError(f"{where} count = {count!r} is invalid for sampler {sampler!r}: allowed is an integer (a table only for grid)")
+        extra = [k for k in count if k not in variables]
+        if extra:
+            raise ValueError(f"{where} count names {', '.join(extra)}, not [variables] keys: allowed are {', '.join(variables)}")
+        count = {field_of_key(k): integer(f"{where} count.{k}", v) for k, v in count.items()}
+    else:
+        count = integer(f"{where} count", count)
+    per_tooth = s.get("per_tooth", False)
+    if not isinstance(per_tooth, bool):
+        raise ValueError(f"{where} per_tooth={per_tooth!r} is invalid: allowed is true or false")
+    metrics = {name: _callable(spec, f"{path}: [metrics] {name}") for name, spec in cfg.get("metrics", {}).items()}
     plots = cfg.get("plots", {})
     keys = list(variables)
     pairs = plots.get("heatmaps", [keys[:2]] if len(keys) >= 2 else [])
+    if not isinstance(pairs, list):
+        raise ValueError(f"{path}: [plots] heatmaps = {pairs!r} is invalid: allowed is a list of pairs of [variables] keys")
     for pair in pairs:
-        if len(pair) != 2 or any(k not in variables for k in pair):
-            raise ValueError(f"{path}: [plots] heatmap {pair!r} is invalid: allowed is a pair of [variables] keys")
+        if not isinstance(pair, list) or len(pair) != 2 or any(k not in variables for k in pair):
+            raise ValueError(f"{path}: [plots] heatmap {pair!r} is invalid: allowed is a pair of [variables] keys ({', '.join(keys)})")
+    uniformity = plots.get("uniformity", next(iter(metrics), "spread_plus"))
+    if uniformity not in (*FIELDS, *metrics):
+        raise ValueError(f"{path}: [plots] uniformity = {uniformity!r} is invalid: allowed is a summary field ({', '.join(FIELDS)}) or a [metrics] name")
     return dict(
-        base=base,
+        base=_sweep_base(cfg, path, args),
         bounds=bounds,
-        sampler=s.get("sampler", "sobol"),
-        count=s.get("count", 1024),
-        seed=s.get("seed", 0),
-        chunk_size=s.get("chunk_size", 4096),
-        options=Options.from_dict({k: s[k] for k in ("method", "flank_samples") if k in s}, f"{path}: [sweep]"),
-        per_tooth=bool(s.get("per_tooth", False)),
+        sampler=sampler,
+        count=count,
+        seed=integer(f"{where} seed", s.get("seed", 0), 0),
+        chunk_size=integer(f"{where} chunk_size", s.get("chunk_size", 4096)),
+        options=_options(cfg.get("backlash", {}), f"{path}: [backlash]"),
+        per_tooth=per_tooth,
         metrics=metrics,
-        heatmaps=[tuple(field_of_key(k) for k in pair) for pair in pairs],
-        uniformity=plots.get("uniformity", next(iter(metrics), "spread_plus")),
+        heatmaps=[tuple(pair) for pair in pairs],
+        uniformity=uniformity,
     )
 
 
+def _file_value(field, value) -> str:
+    """A design value in file units for printing; angles back in degrees without the
+    round-off of the conversion (15° prints as 15, not 14.999999999999998)."""
+    return f"{float(to_file_units(field, value)):.12g}"
+
+
 def run_sweep(args) -> int:
-    _set_cpu_devices(args.cpu_devices)
-    c = load_config(args.config)
+    check_outputs(args)
+    devices = cpu_devices(args.cpu_devices)  # before any JAX work (the base design's rim check)
+    c = load_config(args.config, args)
+    say = Progress("sweep", args.quiet)
     values = sample(c["bounds"], c["count"], c["sampler"], c["seed"])
+    say(f"{len(next(iter(values.values())))} designs sampled ({c['sampler']}), method {c['options'].method}")
     result = sweep(
         values,
         base=c["base"],
@@ -175,15 +369,16 @@ def run_sweep(args) -> int:
         metrics=c["metrics"],
         per_tooth=c["per_tooth"],
         chunk_size=c["chunk_size"],
-        progress=not args.no_progress,
+        devices=devices,
+        progress=not args.quiet,
     )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.save_npz(out / "sweep.npz")
     result.save_csv(out / "sweep.csv")
     for x, y in c["heatmaps"]:
-        heatmap_figure(result, x, y).savefig(out / f"heatmap_{x}_{y}.png", dpi=120)
-    pareto_figure(result, c["uniformity"]).savefig(out / "pareto.png", dpi=120)
+        save_figure(heatmap_figure(result, field_of_key(x), field_of_key(y)), out / f"heatmap_{x}_{y}.png")
+    save_figure(pareto_figure(result, c["uniformity"]), out / "pareto.png")
     s, v = result.summary, result.valid
     free = v & (s["interfering"] == 0) & (s["engaged"] > 0)
     print(f"{v.sum()} of {len(v)} designs valid and evaluated on {result.devices} device(s); {len(result.invalid)} invalid")
@@ -192,30 +387,58 @@ def run_sweep(args) -> int:
     print(f"interference-free (and engaged): {free.sum()} designs")
     if free.any():
         best = np.flatnonzero(free)[np.nanargmin(s[c["uniformity"]][free])]
-        row = ", ".join(f"{k}={_display(k, x[best]):.6g}" for k, x in result.values.items())
+        row = ", ".join(f"{key_of_field(k)}={_file_value(k, x[best])}" for k, x in result.values.items())
         print(f"interference-free design #{best} with the lowest {c['uniformity']}: {row}; min clearance {s['min_clearance'][best] * UM:.3f} um")
-    print(f"wrote {out}/sweep.npz, sweep.csv and plots")
+    figures = [f"heatmap_{x}_{y}.png" for x, y in c["heatmaps"]] + ["pareto.png"]
+    print(f"wrote {out}/: sweep.npz, sweep.csv, {', '.join(figures)}")
     return 0
 
 
-def _display(name, value):
-    return to_file_units(name, value)
+def tolerances_from_args(args):
+    """The :class:`swgjax.Tolerances` of the ``--sigma-*`` flags and ``[tolerances]`` of ``--config``,
+    and the ``[backlash]`` table; a sigma given by both is an error, all zero is an error."""
+    cfg = _read_config(args.config, _TOLERANCE_TABLES) if args.config else {}
+    table = cfg.get("tolerances", {})
+    sigmas = {}
+    for key, (field, unit, _) in SIGMAS.items():
+        flag = _sigma_flag(key)
+        given = getattr(args, "sigma_" + key)
+        if given is not None and key in table:
+            raise ValueError(f"the sigma {key} is given twice: by {flag} and by {args.config} [tolerances] {key}: give one")
+        name = flag if given is not None else f"{args.config}: [tolerances] {key}"
+        value = number(name, given if given is not None else table.get(key, 0.0), low=0.0, unit=unit)
+        sigmas[field] = math.radians(value) if unit == "deg" else value
+    if not any(sigmas.values()):
+        raise ValueError("tolerances are all 0: allowed is at least one sigma > 0 (a --sigma-* flag or the [tolerances] table of --config)")
+    where = f"{args.config}: [backlash]" if args.config else "[backlash]"
+    return Tolerances(**sigmas), _options(cfg.get("backlash", {}), where, args.method)
+
+
+def tolerance_payload(design, tol, r) -> dict:
+    """The JSON result of ``swgjax tolerance`` (lengths in mm, the β sigma in degrees)."""
+    p, e = r.probability, r.probability_exact
+    sigma = {k: round(float(to_file_units(f, getattr(tol, f))), 12) if u == "deg" else getattr(tol, f) for k, (f, u, _) in SIGMAS.items()}
+    return {
+        "design": design_to_dict(design),
+        "sigma": sigma,
+        "backlash": dataclasses.asdict(r.options),
+        "samples": len(r.valid),
+        "valid": int(r.valid.sum()),
+        "confidence": r.confidence,
+        "interference_probability": {"estimate": p.estimate, "wilson": [p.low, p.high], "clopper_pearson": [e.low, e.high]},
+        "min_clearance_mm": {"nominal": r.nominal["min_clearance"], "mean": list(r.mean), "quantiles": {str(q): list(iv) for q, iv in r.quantiles.items()}},
+    }
 
 
 def run_tolerance(args) -> int:
-    _set_cpu_devices(args.cpu_devices)
+    check_outputs(args)
+    integer("--samples", args.samples)
+    if not 0 < args.confidence < 1:
+        raise ValueError(f"--confidence={args.confidence!r} is invalid: allowed is 0 < C < 1")
+    tol, options = tolerances_from_args(args)
+    devices = cpu_devices(args.cpu_devices)
     design = design_from_args(args)
-    tol = Tolerances(
-        w0=args.sigma_w0,
-        thickness_flex=args.sigma_thickness_flex,
-        space_circular=args.sigma_space_circular,
-        pitch_flex=args.sigma_pitch_flex,
-        pitch_circular=args.sigma_pitch_circular,
-        roller_angle=math.radians(args.sigma_roller_angle_deg),
-    )
-    r = tolerance_study(
-        design, tol, args.samples, seed=args.seed, options=Options(args.method), confidence=args.confidence, progress=not args.no_progress
-    )
+    r = tolerance_study(design, tol, args.samples, seed=args.seed, options=options, confidence=args.confidence, devices=devices, progress=not args.quiet)
     level = f"{100 * r.confidence:g}%"
     p, e = r.probability, r.probability_exact
     print(f"{int(r.valid.sum())} of {len(r.valid)} samples valid; {len(r.invalid)} invalid")
@@ -224,6 +447,14 @@ def run_tolerance(args) -> int:
     print(f"min clearance mean {r.mean.estimate * UM:.3f} um  {level} CI [{r.mean.low * UM:.3f}, {r.mean.high * UM:.3f}]")
     for q, iv in r.quantiles.items():
         print(f"  quantile {q:<6g} {iv.estimate * UM:9.3f} um  {level} CI [{iv.low * UM:.3f}, {iv.high * UM:.3f}]")
+    payload = tolerance_payload(design, tol, r)
+    figure = tolerance_figure(r) if args.plot or args.out else None
+    if args.json:
+        write_json(args.json, payload)
+        print(f"wrote {args.json}")
+    if args.plot:
+        save_figure(figure, args.plot)
+        print(f"wrote {args.plot}")
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -237,19 +468,7 @@ def run_tolerance(args) -> int:
             phi=r.phi,
             **{f"deviation_{k}": v for k, v in r.deviations.items()},
         )
-        write_json(
-            out / "tolerance.json",
-            {
-                "design": design_to_dict(design),
-                "sigma": {**{k: getattr(tol, k) for k in ("w0", "thickness_flex", "space_circular", "pitch_flex", "pitch_circular")}, "roller_angle_deg": args.sigma_roller_angle_deg},
-                "samples": len(r.valid),
-                "valid": int(r.valid.sum()),
-                "confidence": r.confidence,
-                "interference_probability": {"estimate": p.estimate, "wilson": [p.low, p.high], "clopper_pearson": [e.low, e.high]},
-                "min_clearance_mm": {"nominal": r.nominal["min_clearance"], "mean": list(r.mean), "quantiles": {str(q): list(iv) for q, iv in r.quantiles.items()}},
-            },
-        )
-        tolerance_figure(r).savefig(out / "tolerance.png", dpi=120)
-        print(f"wrote {out}/tolerance.npz, tolerance.json, tolerance.png")
+        write_json(out / "tolerance.json", payload)
+        save_figure(figure, out / "tolerance.png")
+        print(f"wrote {out}/: tolerance.npz, tolerance.json, tolerance.png")
     return 0
-
