@@ -71,6 +71,10 @@ __version__ = "0.1.0"
 _LAZY = {
     "fem": "swgjax.fem",
     "figures": "swgjax.figures",
+    "backlash_figure": "swgjax.figures",
+    "heatmap_figure": "swgjax._sweep._figures",
+    "pareto_figure": "swgjax._sweep._figures",
+    "tolerance_figure": "swgjax._sweep._figures",
     "SweepResult": "swgjax._sweep",
     "ToleranceResult": "swgjax._sweep",
     "Tolerances": "swgjax._sweep",

@@ -57,8 +57,3 @@ def backlash_figure(results: dict) -> Figure:
     figure_legend(fig)
     return fig
 
-
-# The sweep and tolerance figures live with the sweeps; they are public here.
-from ._sweep._figures import heatmap_figure as heatmap_figure  # noqa: E402
-from ._sweep._figures import pareto_figure as pareto_figure  # noqa: E402
-from ._sweep._figures import tolerance_figure as tolerance_figure  # noqa: E402
