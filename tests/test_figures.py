@@ -94,8 +94,9 @@ def test_study_figures(pure):
 
 def test_optimization_figure(pure):
     config = config_from_dict({})
-    result = optimize(config.space, Objective(method="arclength:tip"), Settings(steps=3), progress=False)
-    fig = pure(optimization_figure, result, check(result.initial_design, flank_samples=32), check(result.design, flank_samples=32))
+    result = optimize(config.space, Objective(options=swgjax.Options("arclength:tip", masked=False)), Settings(steps=3), progress=False)
+    quick = swgjax.Options("arclength:min", flank_samples=32)
+    fig = pure(optimization_figure, result, check(result.initial_design, quick), check(result.design, quick))
     assert_labelled(fig)
     assert_own_scales(fig)
     assert_one_legend(fig)
