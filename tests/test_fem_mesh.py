@@ -117,3 +117,18 @@ def test_inp_export_structure(mesh):
     assert int(first[0]) - 1 == mesh.inner[0] and float(first[3]) == pytest.approx(float(w))
     inner_set = next(b for b in blocks if b.startswith("NSET, NSET=INNER")).splitlines()[1:]
     assert sum(len(l.split(",")) for l in inner_set) == len(mesh.inner)
+
+
+def test_mesh_is_identical_to_the_one_before_build_mesh_was_split(mesh):
+    """tests/data/mesh_before_split.npz: every array of the seed's meshes (default level;
+    coarse plain ring) as built by the monolithic build_mesh, before it was split up."""
+    from pathlib import Path
+
+    ref = np.load(Path(__file__).parent / "data" / "mesh_before_split.npz")
+    for prefix, m in (("teeth", mesh), ("ring", build_mesh(SEED, LEVELS["coarse"], teeth=False))):
+        for field in m._fields:
+            value = getattr(m, field)
+            if isinstance(value, np.ndarray):
+                before = ref[f"{prefix}_{field}"]
+                assert value.dtype == before.dtype, (prefix, field)
+                np.testing.assert_array_equal(value, before, err_msg=f"{prefix} {field}")

@@ -134,6 +134,74 @@ def validate_inputs(design, resolution: Resolution) -> None:
         raise ValueError("design is batched: the FEM model takes one concrete design")
 
 
+def _check_tooth(delta, g, pitch) -> float:
+    """The FS half-angle at the root circle, after checking that the tooth can be meshed."""
+    d_root = float(delta(g.rf1))
+    if not 0 < d_root < pitch / 2:
+        raise ValueError(
+            f"the FS tooth half-angle at the root circle is {math.degrees(d_root):.4f} deg: the "
+            f"FEM mesh needs 0 < it < half a pitch ({math.degrees(pitch / 2):.4f} deg)"
+        )
+    if not float(delta(g.ra1)) > 0:
+        raise ValueError("the FS tooth is pointed (tip half-angle <= 0): it cannot be meshed")
+    return d_root
+
+
+def _angular_stations(phi, d_root, f_tooth, f_space) -> np.ndarray:
+    """Angles of the rim's node columns, 0 … π/2 (corners and midsides): per pitch the
+    half tooth after φ_k, the tooth space at the root, the half tooth before φ_{k+1}."""
+    angles = [np.zeros(1)]
+    for k in range(len(phi) - 1):
+        lo, hi = phi[k] + d_root, phi[k + 1] - d_root
+        angles += [phi[k] + d_root * f_tooth[1:], lo + (hi - lo) * f_space[1:], phi[k + 1] - d_root * f_tooth[::-1][1:]]
+    angles = np.concatenate(angles)
+    angles[-1] = math.pi / 2
+    return angles
+
+
+def _rim_block(table: _NodeTable, g, angles, rim: int) -> tuple[np.ndarray, np.ndarray]:
+    """Node ids (angle, radius) of the rim r_in … r_f1 and its elements."""
+    radii = np.linspace(g.rin, g.rf1, 2 * rim + 1)
+    rim_ids = table.add(_polar(radii[None, :], angles[:, None]))
+    return rim_ids, _block_elements(rim_ids)
+
+
+def _tooth_blocks(table: _NodeTable, g, delta, phi, f_tooth, height: int):
+    """Elements, tooth index per element, tip-corner and flank-edge node ids of the half teeth.
+
+    The root row of each block is on r_f1, so it shares the rim's nodes.
+    """
+    n_teeth = len(phi)
+    tip = np.full((n_teeth, 2), -1)
+    flank = np.full((n_teeth, 2, height, 3), -1)
+    elements, tooth_of = [], []
+    r_tooth = np.linspace(g.rf1, g.ra1, 2 * height + 1)
+    d = delta(r_tooth)
+    for k in range(n_teeth):
+        for col, side in ((0, -1.0), (1, 1.0)):
+            if (k == 0 and side < 0) or (k == n_teeth - 1 and side > 0):
+                continue
+            frac = f_tooth if side > 0 else f_tooth[::-1]  # ξ runs toward increasing angle
+            a = phi[k] + side * frac[:, None] * d[None, :]
+            ids = table.add(_polar(r_tooth[None, :], a))  # root row = the rim's nodes
+            block = _block_elements(ids)
+            elements.append(block)
+            tooth_of.append(np.full(len(block), k))
+            edge = ids[-1] if side > 0 else ids[0]  # the flank column
+            tip[k, col] = edge[-1]
+            flank[k, col] = np.stack([edge[0:-1:2], edge[1::2], edge[2::2]], axis=-1)
+    return elements, tooth_of, tip, flank
+
+
+def _renumbering(table: _NodeTable, elements: np.ndarray):
+    """Keep only element nodes (the grids' cell centres are not CPS8 nodes): the kept
+    coordinates and the map old id → new id (−1 for a dropped node)."""
+    used = np.unique(elements)
+    new = np.full(len(table.points), -1)
+    new[used] = np.arange(len(used))
+    return np.array(table.points)[used], new
+
+
 def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: bool = True) -> Mesh:
     """Mesh the quarter FS ring of ``design`` (concrete, unbatched) at ``resolution``.
 
@@ -145,65 +213,28 @@ def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: boo
     g = geometry(design, np)
     g = type(g)(*(float(x) for x in g))
     alpha = float(design.pressure_angle)
-    zf = design.z_flex
-    pitch = 2 * math.pi / zf
-    n_teeth = zf // 4 + 1
-    phi = pitch * np.arange(n_teeth)
+    pitch = 2 * math.pi / design.z_flex
+    phi = pitch * np.arange(design.z_flex // 4 + 1)
     res = resolution
 
     def delta(r):
         return np.asarray(fs_half_angle(g, alpha, np.asarray(r, float), xp=np))
 
-    d_root = float(delta(g.rf1))
-    if not 0 < d_root < pitch / 2:
-        raise ValueError(
-            f"the FS tooth half-angle at the root circle is {math.degrees(d_root):.4f} deg: the "
-            f"FEM mesh needs 0 < it < half a pitch ({math.degrees(pitch / 2):.4f} deg)"
-        )
-    if not float(delta(g.ra1)) > 0:
-        raise ValueError("the FS tooth is pointed (tip half-angle <= 0): it cannot be meshed")
-
-    # Angular stations (double resolution: corners and midsides) of the rim.
+    d_root = _check_tooth(delta, g, pitch)
     f_tooth = np.linspace(0.0, 1.0, 2 * res.tooth + 1)
-    f_space = np.linspace(0.0, 1.0, 2 * res.space + 1)
-    angles = [np.zeros(1)]
-    for k in range(n_teeth - 1):
-        lo, hi = phi[k] + d_root, phi[k + 1] - d_root
-        angles += [phi[k] + d_root * f_tooth[1:], lo + (hi - lo) * f_space[1:], phi[k + 1] - d_root * f_tooth[::-1][1:]]
-    angles = np.concatenate(angles)
-    angles[-1] = math.pi / 2
-
+    angles = _angular_stations(phi, d_root, f_tooth, np.linspace(0.0, 1.0, 2 * res.space + 1))
     table = _NodeTable()
-    radii = np.linspace(g.rin, g.rf1, 2 * res.rim + 1)
-    rim_ids = table.add(_polar(radii[None, :], angles[:, None]))
-    elements = [_block_elements(rim_ids)]
-    tooth_of = [np.full(len(elements[0]), -1)]
-
-    tip = np.full((n_teeth, 2), -1)
-    flank = np.full((n_teeth, 2, res.height, 3), -1)
+    rim_ids, rim_elements = _rim_block(table, g, angles, res.rim)
+    elements, tooth_of = [rim_elements], [np.full(len(rim_elements), -1)]
+    tip = np.full((len(phi), 2), -1)
+    flank = np.full((len(phi), 2, res.height, 3), -1)
     if teeth:
-        r_tooth = np.linspace(g.rf1, g.ra1, 2 * res.height + 1)
-        d = delta(r_tooth)
-        for k in range(n_teeth):
-            for col, side in ((0, -1.0), (1, 1.0)):
-                if (k == 0 and side < 0) or (k == n_teeth - 1 and side > 0):
-                    continue
-                frac = f_tooth if side > 0 else f_tooth[::-1]  # ξ runs toward increasing angle
-                a = phi[k] + side * frac[:, None] * d[None, :]
-                ids = table.add(_polar(r_tooth[None, :], a))  # root row = the rim's nodes
-                block = _block_elements(ids)
-                elements.append(block)
-                tooth_of.append(np.full(len(block), k))
-                edge = ids[-1] if side > 0 else ids[0]  # the flank column
-                tip[k, col] = edge[-1]
-                flank[k, col] = np.stack([edge[0:-1:2], edge[1::2], edge[2::2]], axis=-1)
+        blocks, owners, tip, flank = _tooth_blocks(table, g, delta, phi, f_tooth, res.height)
+        elements += blocks
+        tooth_of += owners
 
-    # Keep only element nodes (the grids' cell centres are not CPS8 nodes), renumbered.
     elements = np.concatenate(elements)
-    used = np.unique(elements)
-    new = np.full(len(table.points), -1)
-    new[used] = np.arange(len(used))
-    nodes = np.array(table.points)[used]
+    nodes, new = _renumbering(table, elements)
     tooth_of = np.concatenate(tooth_of)
     elements = new[elements]
     check_jacobians(nodes, elements, tooth_of)
