@@ -11,6 +11,7 @@ the new spelling.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -22,7 +23,7 @@ import numpy as np
 
 from ._design import seed_design
 from ._io import load_design
-from ._rim import DEFAULT_STRAIN_LIMIT, check_rim_strain
+from ._rim import DEFAULT_STRAIN_LIMIT, check_rim_strain, max_rim_bending_strain
 from ._units import UM
 
 
@@ -132,6 +133,13 @@ def design_from_args(args):
     if not (math.isfinite(limit) and limit > 0):
         raise ValueError(f"--max-rim-strain={limit} is invalid: allowed is a number > 0")
     check_rim_strain(design, limit)
+    if limit > DEFAULT_STRAIN_LIMIT and (strain := max_rim_bending_strain(design)) > DEFAULT_STRAIN_LIMIT:
+        print(
+            f"swgjax {getattr(args, 'command', '')}: warning: rim bending strain {100 * strain:.3g} % is above the "
+            f"default bound {100 * DEFAULT_STRAIN_LIMIT:.3g} % (accepted: --max-rim-strain={limit:g}); the models "
+            "assume an elastic rim",
+            file=sys.stderr,
+        )
     return design
 
 
@@ -151,6 +159,32 @@ def write_json(path, payload) -> None:
         f.write("\n")
 
 
+def destinations(args, name: str, flag: str | None = None) -> list[Path]:
+    """Where the artifact ``name`` goes: the path of ``--FLAG`` if given, and ``--out DIR/name``
+    if ``--out`` is given (the folder is created here). Empty: the artifact is not wanted."""
+    given = getattr(args, flag, None) if flag else None
+    paths = [] if given is None else [Path(given)]
+    out = getattr(args, "out", None)
+    if out is not None:
+        Path(out).mkdir(parents=True, exist_ok=True)
+        paths.append(Path(out) / name)
+    return paths
+
+
+class Report:
+    """The printed report of a command: each block goes to stdout and is kept for ``--out``."""
+
+    def __init__(self):
+        self.blocks: list[str] = []
+
+    def __call__(self, text: str = "") -> None:
+        print(text, flush=True)
+        self.blocks.append(text)
+
+    def text(self) -> str:
+        return "\n".join(self.blocks) + "\n"
+
+
 def save_figure(fig, path) -> None:
     """Save a :class:`matplotlib.figure.Figure` (the only place the CLI writes images)."""
     fig.savefig(path, dpi=120)
@@ -167,6 +201,14 @@ class Progress:
             t = time.perf_counter() - self.start
             print(f"[swgjax {self.command}] {message} ({t:.1f} s)", file=sys.stderr, flush=True)
 
+    @contextlib.contextmanager
+    def step(self, message: str):
+        """``message...`` before a step and ``message: done in t s`` after it."""
+        self(f"{message}...")
+        start = time.perf_counter()
+        yield
+        self(f"{message}: done in {time.perf_counter() - start:.1f} s")
+
 
 # --- tables --------------------------------------------------------------------------
 
@@ -180,9 +222,32 @@ def um(value, engaged=True, width: int = 9, digits: int = 3) -> str:
     return f"{value * UM:{width}.{digits}f}" if ok else f"{NOT_ENGAGED:>{width}}"
 
 
-def table(header: list[str], rows: list[list[str]]) -> str:
-    """A plain text table: columns right-aligned to the widest cell."""
+def table(header: list[str], rows: list[list[str]], align: str | None = None, groups=None, sep: str = " ") -> str:
+    """A plain text table, columns separated by ``sep`` and padded to the widest cell.
+
+    ``align`` has one letter per column, ``l`` or ``r`` (default: all right-aligned).
+    ``groups`` is an optional row above the header of (label, span) pairs covering the
+    columns in order; each label is centred over the columns it spans.
+    """
+    align = align or "r" * len(header)
+    if len(align) != len(header) or any(len(r) != len(header) for r in rows):
+        raise ValueError("table: every row and align need one entry per header column")
     widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)]
-    lines = [" ".join(h.rjust(w) for h, w in zip(header, widths))]
-    lines += [" ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
+    lines = []
+    if groups:
+        if sum(span for _, span in groups) != len(header):
+            raise ValueError("table: the group spans must cover the header columns")
+        cells, start = [], 0
+        for label, span in groups:
+            cols = range(start, start + span)
+            room = sum(widths[i] for i in cols) + (span - 1) * len(sep)
+            widths[cols[-1]] += max(0, len(label) - room)
+            cells.append(label.center(max(room, len(label))))
+            start += span
+        lines.append(sep.join(cells).rstrip())
+
+    def line(cells):
+        return sep.join(c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(cells, widths, align)).rstrip()
+
+    lines += [line(header), *(line(r) for r in rows)]
     return "\n".join(lines)
