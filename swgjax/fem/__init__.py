@@ -6,13 +6,15 @@ Element kernels are JAX (vmapped, tangents by autodiff); linear systems are solv
 ``scipy.sparse``. Lengths mm, E in MPa, angles rad; frame S_w with Θ from +y toward +x.
 """
 
-from ._compare import Study as Study
-from ._compare import analytic as analytic
-from ._compare import deviation_table as deviation_table
-from ._compare import linear_vs_nonlinear as linear_vs_nonlinear
-from ._compare import method_errors as method_errors
-from ._compare import run_study as run_study
-from ._compare import verdicts as verdicts
+from ._study import CLAIMS as CLAIMS
+from ._study import Study as Study
+from ._study import Verdict as Verdict
+from ._study import analytic as analytic
+from ._study import deviation_table as deviation_table
+from ._study import linear_vs_nonlinear as linear_vs_nonlinear
+from ._study import method_errors as method_errors
+from ._study import run_study as run_study
+from ._study import verdicts as verdicts
 from ._inp import inp_text as inp_text
 from ._inp import read_ccx_displacements as read_ccx_displacements
 from ._inp import write_inp as write_inp
@@ -26,6 +28,16 @@ from ._post import ToothResults as ToothResults
 from ._post import neutral_results as neutral_results
 from ._post import rim_von_mises as rim_von_mises
 from ._post import tooth_results as tooth_results
+from ._report import fem_payload as fem_payload
+from ._report import format_deviation as format_deviation
+from ._report import format_errors as format_errors
+from ._report import format_linear_vs_nonlinear as format_linear_vs_nonlinear
+from ._report import format_solver as format_solver
+from ._report import format_stress as format_stress
+from ._report import format_teeth as format_teeth
+from ._report import format_verdicts as format_verdicts
+from ._report import plot_study as plot_study
+from ._report import study_payload as study_payload
 from ._solve import ConvergenceError as ConvergenceError
 from ._solve import Material as Material
 from ._solve import Solution as Solution

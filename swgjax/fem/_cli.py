@@ -6,7 +6,7 @@ import sys
 import time
 
 from .._cli_common import add_design_argument, design_from_args, write_json
-from ._compare import deviation_table, run_study, verdicts
+from ._study import deviation_table, run_study, verdicts
 from ._inp import write_inp
 from ._mesh import LEVELS, Resolution, build_mesh
 from ._post import rim_von_mises, tooth_results

@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 
-from .._cli_common import json_list
+from .._cli_common import NOT_ENGAGED, json_list, table, um
 from .._io import design_to_dict
-from ._compare import OWN_FEM_METRIC, SPLIT_DEG, UM, linear_vs_nonlinear, method_errors
+from .._units import DEG, UM
+from ._study import OWN_FEM_METRIC, SPLIT_DEG, linear_vs_nonlinear, method_errors
 
 ARRAY_KEYS = (
     ("phi_rad", "phi"), ("j_plus_mm", "j_plus"), ("j_minus_mm", "j_minus"),
@@ -60,7 +61,8 @@ def fem_payload(design, mesh, solutions: dict, results: dict, stress: dict, timi
 
 
 def study_payload(study, deviation, verdicts) -> dict:
-    """JSON of ``swgjax validate``: the FEM part plus every method, the table and verdicts."""
+    """JSON of ``swgjax validate``: the FEM part plus every method, the table and the
+    verdicts (:class:`~swgjax.fem.Verdict`, written as claim, held and text)."""
     out = fem_payload(
         study.design, study.mesh, {"linear": study.linear, "nonlinear": study.nonlinear},
         study.fem, study.stress, study.timings,
@@ -69,27 +71,20 @@ def study_payload(study, deviation, verdicts) -> dict:
     out["deviation"] = deviation
     out["clearance_error_mm"] = {n: e._asdict() for n, e in method_errors(study).items()}
     out["linear_vs_nonlinear_mm"] = linear_vs_nonlinear(study)
-    out["verdicts"] = verdicts
+    out["verdicts"] = [{"claim": claim_text(v), "held": v.held, "text": verdict_text(v)} for v in verdicts]
     return out
 
 
-def _um(x) -> str:
-    return f"{x * UM:9.3f}" if np.isfinite(x) else f"{'-':>9}"
-
-
 def format_teeth(res) -> str:
-    """Per-tooth FEM table (µm, 1e-4 rad)."""
-    lines = [
-        f"{'phi[deg]':>9} {'j+tip':>9} {'j-tip':>9} {'j+min':>9} {'j-min':>9} {'w[um]':>9} {'v[um]':>9} "
-        f"{'th_v[1e-4]':>10} {'mu[1e-4]':>9}"
+    """Per-tooth FEM table (µm, 1e-4 rad; :data:`NOT_ENGAGED` = tip out of radial overlap)."""
+    header = ["phi[deg]", "j+tip", "j-tip", "j+min", "j-min", "w[um]", "v[um]", "th_v[1e-4]", "mu[1e-4]"]
+    rows = [
+        [f"{p * DEG:.3f}"]
+        + [um(getattr(res, f)[k]) for f in ("j_plus", "j_minus", "j_plus_min", "j_minus_min", "w", "v")]
+        + [f"{res.theta_v[k] * 1e4:.4f}", f"{res.mu[k] * 1e4:.4f}"]
+        for k, p in enumerate(res.phi)
     ]
-    for k, p in enumerate(res.phi):
-        lines.append(
-            f"{math.degrees(p):9.3f} {_um(res.j_plus[k])} {_um(res.j_minus[k])} {_um(res.j_plus_min[k])} "
-            f"{_um(res.j_minus_min[k])} {_um(res.w[k])} {_um(res.v[k])} {res.theta_v[k] * 1e4:10.4f} "
-            f"{res.mu[k] * 1e4:9.4f}"
-        )
-    return "\n".join(lines)
+    return table(header, rows)
 
 
 def format_solver(name, sol) -> str:
@@ -101,31 +96,32 @@ def format_solver(name, sol) -> str:
 
 
 def format_deviation(rows, title) -> str:
-    lines = [title, f"{'quantity':<13} {'method':<13} {'theory range':>26} {'FEM range':>26} {'max dev':>11} {'at phi':>8}"]
+    """The deviation table (rows of :func:`swgjax.fem.deviation_table`) under ``title``."""
+    cells = []
     for r in rows:
         fmt = "{:.3f}" if r["unit"] == "um" else "{:.4e}"
         theory, fem = (f"{fmt.format(a[0])} .. {fmt.format(a[1])}" for a in (r["theory_range"], r["fem_range"]))
-        lines.append(
-            f"{r['quantity'] + ' [' + r['unit'] + ']':<13} {r['method']:<13} {theory:>26} "
-            f"{fem:>26} {fmt.format(r['max_deviation']):>11} {r['phi_deg']:7.2f}d"
+        cells.append(
+            [f"{r['quantity']} [{r['unit']}]", r["method"], theory, fem, fmt.format(r["max_deviation"]), f"{r['phi_deg']:.2f}d"]
         )
-    return "\n".join(lines)
+    header = ["quantity", "method", "theory range", "FEM range", "max dev", "at phi"]
+    return title + "\n" + table(header, cells, align="llrrrr", sep="  ")
 
 
 def format_errors(study) -> str:
-    lines = [
-        "clearance error |j_method - j_FEM| (nonlinear FEM), um; own metric / min metric for all:",
-        f"{'method':<13} {'FEM metric':>10} {'max':>8} {'rms':>8} {'at phi':>8} "
-        f"{'<=' + str(int(SPLIT_DEG)) + 'deg':>8} {'>' + str(int(SPLIT_DEG)) + 'deg':>8} | {'min max':>8} {'min rms':>8}",
-    ]
+    """Clearance errors per method against the nonlinear FEM: own metric, then ``min`` for all."""
+    split = f"{SPLIT_DEG:.0f}deg"
+    header = ["method", "FEM metric", "max", "rms", "at phi", "<=" + split, ">" + split, "|", "min max", "min rms"]
     lfl = method_errors(study, like_for_like=True)
+    rows = []
     for n, e in method_errors(study).items():
-        lines.append(
-            f"{n:<13} {OWN_FEM_METRIC[n]:>10} {e.max * UM:8.3f} {e.rms * UM:8.3f} {math.degrees(e.phi_at_max):7.2f}d "
-            f"{e.max_low * UM:8.3f} {e.max_high * UM:8.3f} | "
-            + (f"{lfl[n].max * UM:8.3f} {lfl[n].rms * UM:8.3f}" if n in lfl else f"{'-':>8} {'-':>8}")
+        like = lfl.get(n)
+        rows.append(
+            [n, OWN_FEM_METRIC[n], um(e.max), um(e.rms), f"{e.phi_at_max * DEG:.2f}d", um(e.max_low), um(e.max_high), "|"]
+            + ([um(like.max), um(like.rms)] if like else [NOT_ENGAGED, NOT_ENGAGED])
         )
-    return "\n".join(lines)
+    title = "clearance error |j_method - j_FEM| (nonlinear FEM), um; own metric / min metric for all:"
+    return title + "\n" + table(header, rows, align="l" + "r" * (len(header) - 1), sep="  ")
 
 
 def format_linear_vs_nonlinear(study) -> str:
@@ -137,8 +133,55 @@ def format_linear_vs_nonlinear(study) -> str:
     return "nonlinear - linear FEM, largest difference: " + "; ".join(parts)
 
 
+def claim_text(verdict) -> str:
+    """The claim of a :class:`~swgjax.fem.Verdict`, in words."""
+    if verdict.claim == "arclength_closest":
+        return "the arc-length method is closest to the FEM"
+    if verdict.claim == "original_deviate_beyond_split":
+        return f"the original methods deviate most beyond about {verdict.data['split_deg']:.0f} deg"
+    if verdict.claim == "v_exceeds_fem":
+        return "the theory's v exceeds v_FEM in some zones"
+    raise ValueError(f"claim={verdict.claim!r} is invalid: allowed are the ids of swgjax.fem.CLAIMS")
+
+
+def verdict_text(verdict) -> str:
+    """The numbers behind a :class:`~swgjax.fem.Verdict`, in words (µm, deg)."""
+    d = verdict.data
+    if verdict.claim == "arclength_closest":
+        rms, lin = d["rms"], d["rms_vs_linear"]
+        ranking = ", ".join(f"{n} {rms[n] * UM:.3f}" for n in sorted(rms, key=rms.get))
+        text = f"closest is {d['closest']} (RMS |dj| vs nonlinear FEM, um: {ranking}); "
+        if d["min_metric"] is not None:
+            lfl = d["min_metric"]
+            arc = lfl["arclength"]
+            text += (
+                f"with the min metric for every positioning the closest is {min(lfl, key=lambda n: lfl[n].rms)} "
+                f"(arclength {arc.rms * UM:.3f} um RMS, max {arc.max * UM:.3f} um at {arc.phi_at_max * DEG:.1f} deg); "
+            )
+        best_lin = d["closest_vs_linear"]
+        return text + f"vs the linear FEM the closest is {best_lin} ({lin[best_lin] * UM:.3f} um RMS, arclength {lin['arclength'] * UM:.3f})"
+    if verdict.claim == "original_deviate_beyond_split":
+        split = f"{d['split_deg']:.0f}"
+        return f"max |dj| for phi > {split} deg / <= {split} deg, um: " + "; ".join(
+            f"{n} {d['max_high'][n] * UM:.3f} / {d['max_low'][n] * UM:.3f}" for n in d["max_high"]
+        )
+    if verdict.claim == "v_exceeds_fem":
+        zone = (
+            f"in {d['zone_teeth']} teeth, {d['zone_phi'][0] * DEG:.1f}-{d['zone_phi'][1] * DEG:.1f} deg"
+            if d["zone_phi"] else "nowhere"
+        )
+        return (
+            f"|v| - |v_FEM| > {d['tolerance'] * UM:.2f} um {zone}; largest excess {d['largest'] * UM:.3f} um at "
+            f"{d['largest_phi'] * DEG:.1f} deg, smallest {d['smallest'] * UM:.3f} um (displacement-method v vs "
+            f"nonlinear FEM); vs the linear FEM the excess is at most {d['linear_largest'] * UM:.3f} um, in "
+            f"{d['linear_zone_teeth']} teeth"
+        )
+    return claim_text(verdict)  # raises
+
+
 def format_verdicts(verdicts) -> str:
-    return "\n".join(f"[{'HELD' if v['held'] else 'NOT HELD'}] {v['claim']}: {v['text']}" for v in verdicts)
+    """One line per :class:`~swgjax.fem.Verdict`: [HELD] or [NOT HELD], the claim, its numbers."""
+    return "\n".join(f"[{'HELD' if v.held else 'NOT HELD'}] {claim_text(v)}: {verdict_text(v)}" for v in verdicts)
 
 
 def plot_study(study, directory) -> list[str]:

@@ -22,11 +22,11 @@ import numpy as np
 from .._backlash import backlash
 from .._options import PRESETS, Options
 from .._geometry import geometry
+from .._units import UM
 from ._mesh import build_mesh
 from ._post import ToothResults, rim_von_mises, tooth_results
 from ._solve import Material, solve_linear, solve_nonlinear
 
-UM = 1e3  # µm per mm
 SPLIT_DEG = 30.0  # "beyond about 30°" of the seed's second claim
 V_TOL = 1e-5  # mm (10 nm): |v| − |v_FEM| must exceed this to count as "exceeds"
 
@@ -98,6 +98,8 @@ def run_study(
     lin = solve_linear(mesh, design, material, progress=progress)
     nl = solve_nonlinear(mesh, design, material, steps=steps, progress=progress)
     t2 = time.perf_counter()
+    if progress:
+        progress("post-processing: tooth clearances and rim stress of both solves")
     fem = {"linear": tooth_results(mesh, design, lin.u), "nonlinear": tooth_results(mesh, design, nl.u)}
     stress = {
         "linear": rim_von_mises(mesh, lin.u, material, False),
@@ -196,64 +198,92 @@ def deviation_table(study: Study, reference: str = "nonlinear") -> list[dict]:
     return rows
 
 
-def verdicts(study: Study) -> list[dict]:
-    """The seed's three claims, each held or not with the numbers behind it."""
+class Verdict(NamedTuple):
+    """One of the seed's claims against the FEM: held or not, and the numbers behind it.
+
+    ``claim`` is the id of the claim (:data:`CLAIMS`); ``data`` holds its numbers (mm, rad,
+    method names), keyed as :func:`verdicts` documents. The sentences are written by the
+    report (:func:`swgjax.fem.format_verdicts`).
+    """
+
+    claim: str
+    held: bool
+    data: dict
+
+
+CLAIMS = ("arclength_closest", "original_deviate_beyond_split", "v_exceeds_fem")
+"""Ids of the seed's three claims, in the order :func:`verdicts` returns them."""
+
+
+def verdicts(study: Study) -> list[Verdict]:
+    """The seed's three claims (:data:`CLAIMS`), each held or not with the numbers behind it.
+
+    ``data`` per claim:
+
+    - ``arclength_closest``: ``closest`` (method with the smallest RMS |Δj| against the
+      nonlinear FEM), ``rms`` {method: mm} (own-metric pairing), ``min_metric``
+      {method: Error} with the ``min`` metric for every positioning (None when the
+      like-for-like values were skipped), ``closest_vs_linear`` and ``rms_vs_linear``
+      {method: mm} against the linear FEM;
+    - ``original_deviate_beyond_split``: ``split_deg`` and, per method, ``max_high`` /
+      ``max_low`` {method: mm}, the largest |Δj| beyond / up to the split angle;
+    - ``v_exceeds_fem``: ``tolerance`` (mm), ``zone_teeth`` (teeth where |v| − |v_FEM|
+      exceeds it), ``zone_phi`` (first, last such φ, rad; None if none), ``largest``
+      and ``largest_phi`` (mm, rad), ``smallest`` (mm) of |v| − |v_FEM| against the
+      nonlinear FEM; ``linear_largest`` (mm) and ``linear_zone_teeth`` against the linear FEM.
+    """
     own = method_errors(study)
     lfl = method_errors(study, like_for_like=True)
     best = min(own, key=lambda n: own[n].rms)
     lin = method_errors(study, reference="linear")
-    best_lin = min(lin, key=lambda n: lin[n].rms)
-    ranking = ", ".join(f"{n} {own[n].rms * UM:.3f}" for n in sorted(own, key=lambda n: own[n].rms))
     out = [
-        {
-            "claim": "the arc-length method is closest to the FEM",
-            "held": best == "arclength",
-            "text": (
-                f"closest is {best} (RMS |dj| vs nonlinear FEM, um: {ranking}); "
-                + (
-                    f"with the min metric for every positioning the closest is "
-                    f"{min(lfl, key=lambda n: lfl[n].rms)} (arclength {lfl['arclength'].rms * UM:.3f} um RMS, "
-                    f"max {lfl['arclength'].max * UM:.3f} um at {math.degrees(lfl['arclength'].phi_at_max):.1f} deg); "
-                    if len(lfl) == len(own) else ""
-                )
-                + f"vs the linear FEM the closest is {best_lin} ({lin[best_lin].rms * UM:.3f} um RMS, "
-                f"arclength {lin['arclength'].rms * UM:.3f})"
-            ),
-        }
+        Verdict(
+            "arclength_closest",
+            best == "arclength",
+            {
+                "closest": best,
+                "rms": {n: e.rms for n, e in own.items()},
+                "min_metric": lfl if len(lfl) == len(own) else None,
+                "closest_vs_linear": min(lin, key=lambda n: lin[n].rms),
+                "rms_vs_linear": {n: e.rms for n, e in lin.items()},
+            },
+        )
     ]
     orig, improved = ("ivanov", "shen"), ("displacement", "arclength")
     hi_orig = min(own[n].max_high for n in orig)
     hi_impr = max(own[n].max_high for n in improved)
     grows = all(own[n].max_high > own[n].max_low for n in orig)
     out.append(
-        {
-            "claim": f"the original methods deviate most beyond about {SPLIT_DEG:.0f} deg",
-            "held": bool(hi_orig > hi_impr and grows),
-            "text": "max |dj| for phi > 30 deg / <= 30 deg, um: "
-            + "; ".join(f"{n} {own[n].max_high * UM:.3f} / {own[n].max_low * UM:.3f}" for n in own),
-        }
+        Verdict(
+            "original_deviate_beyond_split",
+            bool(hi_orig > hi_impr and grows),
+            {
+                "split_deg": SPLIT_DEG,
+                "max_high": {n: e.max_high for n, e in own.items()},
+                "max_low": {n: e.max_low for n, e in own.items()},
+            },
+        )
     )
     dm, fem = study.methods["displacement"], study.fem["nonlinear"]
     excess = np.abs(dm.v) - np.abs(fem.v)
     zone = fem.phi[excess > V_TOL]
     k = int(np.argmax(excess))
-    zone_text = (
-        f"in {zone.size} teeth, {math.degrees(zone.min()):.1f}-{math.degrees(zone.max()):.1f} deg"
-        if zone.size else "nowhere"
-    )
     lin_excess = np.abs(dm.v) - np.abs(study.fem["linear"].v)
     out.append(
-        {
-            "claim": "the theory's v exceeds v_FEM in some zones",
-            "held": bool(zone.size > 0),
-            "text": (
-                f"|v| - |v_FEM| > {V_TOL * UM:.2f} um {zone_text}; largest excess "
-                f"{excess[k] * UM:.3f} um at {math.degrees(fem.phi[k]):.1f} deg, smallest "
-                f"{excess.min() * UM:.3f} um (displacement-method v vs nonlinear FEM); vs the linear "
-                f"FEM the excess is at most {lin_excess.max() * UM:.3f} um, in "
-                f"{int(np.sum(lin_excess > V_TOL))} teeth"
-            ),
-        }
+        Verdict(
+            "v_exceeds_fem",
+            bool(zone.size > 0),
+            {
+                "tolerance": V_TOL,
+                "zone_teeth": int(zone.size),
+                "zone_phi": (float(zone.min()), float(zone.max())) if zone.size else None,
+                "largest": float(excess[k]),
+                "largest_phi": float(fem.phi[k]),
+                "smallest": float(excess.min()),
+                "linear_largest": float(lin_excess.max()),
+                "linear_zone_teeth": int(np.sum(lin_excess > V_TOL)),
+            },
+        )
     )
     return out
 
