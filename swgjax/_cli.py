@@ -12,7 +12,7 @@ import importlib
 import sys
 from importlib.metadata import entry_points
 
-COMMANDS = ("swgjax._compare", "swgjax.fem._cli", "swgjax._sweep._cli")
+COMMANDS = ("swgjax._compare_cli", "swgjax.fem._cli", "swgjax._sweep._cli")
 """Modules whose ``register(subparsers)`` adds a built-in subcommand."""
 
 

@@ -4,9 +4,12 @@ import json
 
 import numpy as np
 import pytest
+from cli_helpers import PATH_ERRORS, boom, one_line_error
 
 import swgjax
+from swgjax import fem
 from swgjax._cli import main
+from swgjax.fem import _cli as fem_cli
 
 KEYS = {
     "phi_rad", "j_plus_mm", "j_minus_mm", "j_plus_min_mm", "j_minus_min_mm", "w_mm", "v_mm",
@@ -17,9 +20,18 @@ KEYS = {
 def test_fem_command_json_and_inp(tmp_path, capsys):
     out = tmp_path / "fem.json"
     inp = tmp_path / "model.inp"
-    assert main(["fem", "--level", "coarse", "--json", str(out), "--inp", str(inp)]) == 0
+    out_dir = tmp_path / "out"
+    assert main(["fem", "--level", "coarse", "--json", str(out), "--inp", str(inp), "--out", str(out_dir)]) == 0
     text = capsys.readouterr()
-    assert "rim von Mises: inner surface max" in text.out and "nonlinear: load 1.000 iteration" in text.err
+    assert "rim von Mises: inner surface max" in text.out
+    # progress on stderr, one "[swgjax fem] ... (t s)" line per step
+    assert "[swgjax fem] nonlinear: load 1.000 iteration" in text.err
+    assert "[swgjax fem] linear: post-processing (tooth clearances, rim stress): done in " in text.err
+    assert all(line.startswith("[swgjax fem] ") and line.endswith(" s)") for line in text.err.splitlines())
+    assert sorted(p.name for p in out_dir.iterdir()) == ["fem.inp", "fem.json", "fem.txt"]
+    assert (out_dir / "fem.inp").read_text() == inp.read_text()
+    assert set(json.loads((out_dir / "fem.json").read_text())) == set(json.loads(out.read_text()))
+    assert (out_dir / "fem.txt").read_text().startswith("mesh: 350 CPS8 elements")
     data = json.loads(out.read_text())
     assert set(data["fem"]) == {"linear", "nonlinear"}
     for part in data["fem"].values():
@@ -42,17 +54,60 @@ def test_fem_command_rejects_bad_design(tmp_path, capsys):
 def test_validate_command(tmp_path, capsys):
     out = tmp_path / "v.json"
     figs = tmp_path / "figs"
-    assert main(["validate", "--level", "coarse", "--quiet", "--json", str(out), "--plot-dir", str(figs)]) == 0
-    text = capsys.readouterr().out
+    assert main(["validate", "--level", "coarse", "--quiet", "--json", str(out), "--out", str(figs)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""  # --quiet
+    text = captured.out
     assert "deviation table" in text and text.count("HELD") == 3
+    assert sorted(p.name for p in figs.iterdir()) == sorted(fem_cli.VALIDATE_ARTIFACTS)
+    assert json.loads((figs / "validate.json").read_text())["verdicts"] == json.loads(out.read_text())["verdicts"]
+    assert "[HELD]" in (figs / "validate.txt").read_text() or "[NOT HELD]" in (figs / "validate.txt").read_text()
     data = json.loads(out.read_text())
     assert set(data["methods"]) == set(swgjax.PRESETS)
     for part in [*data["methods"].values(), *data["fem"].values()]:
         assert set(part) == KEYS
     assert [r["quantity"] for r in data["deviation"]] == ["w", "v", "mu", "theta_v", "phi_1"]
     assert len(data["verdicts"]) == 3 and all(isinstance(v["held"], bool) for v in data["verdicts"])
+    assert all(set(v) == {"claim", "held", "text"} for v in data["verdicts"])
     assert len(list(figs.glob("*.png"))) == 3
     # the methods' w is the theory field: ρ − r_m = w(φ) for the displacement method
     w = np.array(data["methods"]["displacement"]["w_mm"])
     phi = np.array(data["methods"]["displacement"]["phi_rad"])
     np.testing.assert_allclose(w, np.asarray(swgjax.displacement(swgjax.seed_design(), phi).w), atol=1e-12)
+
+
+@pytest.mark.parametrize("command", ["fem", "validate"])
+@pytest.mark.parametrize(
+    "extra, phrase",
+    [
+        *PATH_ERRORS,
+        (["--steps", "0"], "--steps=0 is invalid"),
+        (["--rim", "3"], "resolution.rim=3 is invalid"),
+        (["--E", "-1"], "E=-1.0 is invalid"),
+    ],
+)
+def test_path_and_argument_errors_come_before_the_mesh(capsys, tmp_path, monkeypatch, command, extra, phrase):
+    monkeypatch.chdir(tmp_path)
+    for name in ("build_mesh", "run_study", "solve_linear", "solve_nonlinear"):
+        monkeypatch.setattr(fem_cli, name, boom)
+    assert phrase in one_line_error(capsys, [command, "--level", "coarse", *extra])
+
+
+def test_fem_inp_into_a_missing_folder_and_a_bent_design_are_refused_before_the_mesh(capsys, tmp_path, monkeypatch):
+    monkeypatch.setattr(fem_cli, "build_mesh", boom)
+    assert "--inp" in one_line_error(capsys, ["fem", "--inp", str(tmp_path / "no" / "m.inp")])
+    bent = tmp_path / "bent.toml"
+    bent.write_text("deformation = 50\n")
+    err = one_line_error(capsys, ["validate", "--design", str(bent)])
+    assert "deformation=50 is invalid" in err and "--max-rim-strain" in err
+
+
+def test_verdicts_are_structured_and_the_report_writes_the_sentences():
+    claims = [fem.Verdict("arclength_closest", True, {}), fem.Verdict("nope", False, {})]
+    assert fem.CLAIMS == ("arclength_closest", "original_deviate_beyond_split", "v_exceeds_fem")
+    with pytest.raises(ValueError, match="claim='nope' is invalid"):
+        fem.format_verdicts(claims[1:])
+    d = {"tolerance": 1e-5, "zone_teeth": 0, "zone_phi": None, "largest": -1e-4, "largest_phi": 0.0,
+         "smallest": -2e-4, "linear_largest": -1e-4, "linear_zone_teeth": 0}
+    line = fem.format_verdicts([fem.Verdict("v_exceeds_fem", False, d)])
+    assert line.startswith("[NOT HELD] the theory's v exceeds v_FEM in some zones: |v| - |v_FEM| > 0.01 um nowhere;")

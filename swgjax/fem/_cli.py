@@ -2,13 +2,25 @@
 
 from __future__ import annotations
 
-import sys
 import time
 
-from .._cli_common import add_design_argument, design_from_args, write_json
-from ._study import deviation_table, run_study, verdicts
+from .._cli_common import (
+    NOT_ENGAGED,
+    Progress,
+    Report,
+    add_design_argument,
+    add_json_argument,
+    add_out_argument,
+    add_quiet_argument,
+    add_renamed,
+    check_outputs,
+    design_from_args,
+    destinations,
+    write_json,
+)
+from .._units import integer
 from ._inp import write_inp
-from ._mesh import LEVELS, Resolution, build_mesh
+from ._mesh import LEVELS, Resolution, build_mesh, validate_inputs
 from ._post import rim_von_mises, tooth_results
 from ._report import (
     fem_payload,
@@ -23,6 +35,23 @@ from ._report import (
     study_payload,
 )
 from ._solve import Material, solve_linear, solve_nonlinear
+from ._study import deviation_table, run_study, verdicts
+
+FEM_ARTIFACTS = {
+    "fem.json": "per-tooth arrays, mesh, residuals, stress, timings (as --json)",
+    "fem.inp": "the model as an Abaqus/CalculiX deck (as --inp)",
+    "fem.txt": "the printed report",
+}
+"""The files of ``swgjax fem --out DIR``."""
+
+VALIDATE_ARTIFACTS = {
+    "validate.json": "the study (as --json)",
+    "validate.txt": "the printed report",
+    "fem_backlash.png": "j+ and j- of every method and the FEM",
+    "fem_backlash_error.png": "j_method - j_FEM",
+    "fem_fields.png": "w, v, theta_v, phi_1, mu: theory and theory - FEM",
+}
+"""The files of ``swgjax validate --out DIR``."""
 
 
 def _add_model_arguments(p) -> None:
@@ -37,54 +66,70 @@ def _add_model_arguments(p) -> None:
         p.add_argument(f"--{name}", type=int, metavar="N", help=f"override the level: {text}")
     p.add_argument("--E", type=float, default=Material().E, help="Young's modulus, MPa (default 206000)")
     p.add_argument("--nu", type=float, default=Material().nu, help="Poisson's ratio (default 0.3)")
-    p.add_argument("--steps", type=int, default=2, help="load steps of the nonlinear solve (default 2)")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-    p.add_argument("--json", metavar="FILE", help="write per-tooth arrays, mesh statistics, residuals and timings")
+    p.add_argument("--steps", type=int, default=2, metavar="N", help="load steps of the nonlinear solve (default 2)")
+    add_quiet_argument(p)
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "fem",
         help="FEM model of the toothed flexspline ring under the wave generator",
-        description="Quarter-ring FEM (CPS8, plane stress): per-tooth clearances and neutral-layer fields.",
+        description=(
+            "Quarter-ring FEM (CPS8, plane stress): prints per-tooth clearances, neutral-layer "
+            "fields, residuals and rim stress; writes --json, --inp and the files of --out."
+        ),
     )
     _add_model_arguments(p)
-    p.add_argument("--solve", choices=("linear", "nonlinear", "both"), default="both")
+    p.add_argument(
+        "--solve",
+        choices=("linear", "nonlinear", "both"),
+        default="both",
+        help="which FEM solve to run: small-strain linear, geometrically nonlinear, or both (default both)",
+    )
+    add_json_argument(p, "per-tooth arrays, mesh statistics, residuals, rim stress and timings")
     p.add_argument("--inp", metavar="FILE.inp", help="export the model as an Abaqus/CalculiX deck")
+    add_out_argument(p, FEM_ARTIFACTS)
     p.set_defaults(func=run_fem)
     p = subparsers.add_parser(
         "validate",
         help="FEM (linear and nonlinear) against every analytic method",
-        description="Theory vs FEM: deviation table, clearance errors and verdicts on the seed's claims.",
+        description=(
+            "Theory vs FEM: prints the deviation table, clearance errors and verdicts on the seed's "
+            "claims; writes --json and, with --out, the JSON, the report and the three figures."
+        ),
     )
     _add_model_arguments(p)
-    p.add_argument("--plot-dir", metavar="DIR", help="write the comparison figures into DIR")
+    add_json_argument(p, "the study: FEM and every method per tooth, deviation table, errors, verdicts")
+    add_out_argument(p, VALIDATE_ARTIFACTS)
+    add_renamed(p, "--plot-dir", "--out DIR", takes_value=True)
     p.set_defaults(func=run_validate)
 
 
 def _setup(args):
+    """Check every path and argument before any computation; the design, resolution, material."""
+    check_outputs(args)
     design = design_from_args(args)
     overrides = {k: getattr(args, k) for k in Resolution._fields if getattr(args, k) is not None}
     resolution = LEVELS[args.level]._replace(**overrides)
+    validate_inputs(design, resolution)
     material = Material(args.E, args.nu)
     material.validate()
-
-    def progress(msg):
-        print(f"[swgjax {args.command}] {msg}", file=sys.stderr, flush=True)
-
-    return design, resolution, material, None if args.quiet else progress
+    integer("--steps", args.steps)
+    return design, resolution, material, Progress(args.command, args.quiet)
 
 
 def run_fem(args) -> int:
     design, resolution, material, progress = _setup(args)
+    report = Report()
     t0 = time.perf_counter()
     mesh = build_mesh(design, resolution)
     timings = {"mesh": time.perf_counter() - t0}
     s = mesh.stats()
-    print(f"mesh: {s['elements']} CPS8 elements ({s['rim_elements']} in the rim), {s['nodes']} nodes, {s['dofs']} dofs, {resolution}")
-    if args.inp:
-        write_inp(args.inp, mesh, design, material, nlgeom=args.solve == "nonlinear")
-        print(f"wrote {args.inp}")
+    progress(f"mesh: {s['elements']} CPS8 elements, {s['nodes']} nodes, {s['dofs']} dofs")
+    report(f"mesh: {s['elements']} CPS8 elements ({s['rim_elements']} in the rim), {s['nodes']} nodes, {s['dofs']} dofs, {resolution}")
+    for path in destinations(args, "fem.inp", "inp"):
+        write_inp(path, mesh, design, material, nlgeom=args.solve == "nonlinear")
+        print(f"wrote {path}")
     kinds = ("linear", "nonlinear") if args.solve == "both" else (args.solve,)
     solutions, results, stress = {}, {}, {}
     for kind in kinds:
@@ -93,44 +138,52 @@ def run_fem(args) -> int:
         else:
             sol = solve_nonlinear(mesh, design, material, steps=args.steps, progress=progress)
         solutions[kind], timings[kind] = sol, sol.timings["total"]
-        results[kind] = tooth_results(mesh, design, sol.u)
-        stress[kind] = rim_von_mises(mesh, sol.u, material, kind == "nonlinear")
-        print(f"\n{kind} FEM (um; '-' = tip out of radial overlap):")
-        print(format_teeth(results[kind]))
-        print(format_solver(kind, sol))
-        print(format_stress(kind, stress[kind]))
+        with progress.step(f"{kind}: post-processing (tooth clearances, rim stress)"):
+            results[kind] = tooth_results(mesh, design, sol.u)
+            stress[kind] = rim_von_mises(mesh, sol.u, material, kind == "nonlinear")
+        report(f"\n{kind} FEM (um; '{NOT_ENGAGED}' = tip out of radial overlap):")
+        report(format_teeth(results[kind]))
+        report(format_solver(kind, sol))
+        report(format_stress(kind, stress[kind]))
     timings["total"] = time.perf_counter() - t0
-    if args.json:
-        write_json(args.json, fem_payload(design, mesh, solutions, results, stress, timings))
-        print(f"wrote {args.json}")
+    for path in destinations(args, "fem.json", "json"):
+        write_json(path, fem_payload(design, mesh, solutions, results, stress, timings))
+        print(f"wrote {path}")
+    for path in destinations(args, "fem.txt"):
+        path.write_text(report.text())
+        print(f"wrote {path}")
     return 0
 
 
 def run_validate(args) -> int:
     design, resolution, material, progress = _setup(args)
     study = run_study(design, resolution, material, steps=args.steps, progress=progress)
+    report = Report()
     s = study.mesh.stats()
-    print(f"mesh: {s['elements']} CPS8 elements, {s['nodes']} nodes, {s['dofs']} dofs, {resolution}")
-    print(format_solver("linear", study.linear))
-    print(format_solver("nonlinear", study.nonlinear))
+    report(f"mesh: {s['elements']} CPS8 elements, {s['nodes']} nodes, {s['dofs']} dofs, {resolution}")
+    report(format_solver("linear", study.linear))
+    report(format_solver("nonlinear", study.nonlinear))
     for kind, st in study.stress.items():
-        print(format_stress(kind, st))
-    print()
+        report(format_stress(kind, st))
+    report()
     dev = deviation_table(study)
-    print(format_deviation(dev, "deviation table: theory vs nonlinear FEM (tooth-axis node on r_m)"))
-    print()
-    print(format_deviation(deviation_table(study, "linear"), "same, vs linear FEM"))
-    print()
-    print(format_errors(study))
-    print()
-    print(format_linear_vs_nonlinear(study))
-    print()
+    report(format_deviation(dev, "deviation table: theory vs nonlinear FEM (tooth-axis node on r_m)"))
+    report()
+    report(format_deviation(deviation_table(study, "linear"), "same, vs linear FEM"))
+    report()
+    report(format_errors(study))
+    report()
+    report(format_linear_vs_nonlinear(study))
+    report()
     ver = verdicts(study)
-    print(format_verdicts(ver))
-    if args.plot_dir:
-        for path in plot_study(study, args.plot_dir):
+    report(format_verdicts(ver))
+    if args.out is not None:
+        for path in plot_study(study, args.out):
             print(f"wrote {path}")
-    if args.json:
-        write_json(args.json, study_payload(study, dev, ver))
-        print(f"wrote {args.json}")
+    for path in destinations(args, "validate.json", "json"):
+        write_json(path, study_payload(study, dev, ver))
+        print(f"wrote {path}")
+    for path in destinations(args, "validate.txt"):
+        path.write_text(report.text())
+        print(f"wrote {path}")
     return 0

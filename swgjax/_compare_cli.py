@@ -2,24 +2,46 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ._backlash import backlash
-from ._options import PRESETS, Options
-from ._cli_common import add_design_argument, design_from_args, json_list, write_json
+from ._cli_common import (
+    Progress,
+    Report,
+    add_design_argument,
+    add_json_argument,
+    add_out_argument,
+    add_plot_argument,
+    add_quiet_argument,
+    check_outputs,
+    design_from_args,
+    destinations,
+    json_list,
+    table,
+    um,
+    write_json,
+)
 from ._io import design_to_dict
+from ._options import PRESETS, Options
 from ._summary import flank_summary, interference_zones
+from ._units import DEG, UM
 
-UM = 1e3  # µm per mm
+ARTIFACTS = {
+    "compare.json": "the per-tooth results (as --json)",
+    "compare.png": "j+ and j- against phi (as --plot)",
+    "compare.txt": "the printed table and summary",
+}
+"""The files of ``--out DIR``."""
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "compare",
         help="per-tooth backlash of a design by several methods",
-        description="Per-tooth backlash (µm) of the seed design or --design, by each --method.",
+        description=(
+            "Per-tooth backlash (um) of the seed design or --design, by each --method: prints the "
+            "table and a summary per method; writes --json, --plot and the files of --out."
+        ),
     )
     add_design_argument(p)
     p.add_argument(
@@ -28,38 +50,37 @@ def register(subparsers) -> None:
         metavar="M",
         help="preset (" + ", ".join(PRESETS) + ") or POSITIONING:METRIC; repeatable (default: all presets)",
     )
-    p.add_argument("--flank-samples", type=int, default=32, metavar="N", help="samples along the flank for min/softmin")
-    p.add_argument("--plot", metavar="FILE.png", help="plot j+ and j- against phi for every method")
-    p.add_argument("--json", metavar="FILE", help="write the per-tooth results as JSON")
+    p.add_argument("--flank-samples", type=int, default=32, metavar="N", help="samples along the flank for min/softmin (default 32)")
+    add_json_argument(p, "the per-tooth results")
+    add_plot_argument(p, "j+ and j- against phi for every method")
+    add_out_argument(p, ARTIFACTS)
+    add_quiet_argument(p)
     p.set_defaults(func=run)
 
 
-def evaluate(design, methods, flank_samples):
+def evaluate(design, methods, flank_samples, progress=None):
     """{method: Backlash (numpy)} for each method name, at the default tooth angles."""
     options = [Options(m, flank_samples=flank_samples) for m in methods]  # fail fast, before any computation
+    progress = progress or Progress("compare", quiet=True)
     out = {}
     for m, opt in zip(methods, options):
-        res = backlash(design, options=opt)
-        out[m] = type(res)(*(np.asarray(x) for x in res))
+        with progress.step(f"{m}: compiling and evaluating (first run of this method)"):
+            res = backlash(design, options=opt)
+            out[m] = type(res)(*(np.asarray(x) for x in res))
     return out
-
-
-def _cell(j, engaged) -> str:
-    return f"{j * UM:9.3f}" if engaged else f"{'-':>9}"
 
 
 def format_table(results) -> str:
     """Per-tooth table: φ in degrees, then j+ and j− in µm per method ("-" = not engaged)."""
-    names = list(results)
+    groups = [("", 1), *((name, 2) for name in results)]
+    header = ["phi[deg]", *(["j+ [um]", "j- [um]"] * len(results))]
     phi = next(iter(results.values())).phi
-    lines = [
-        f"{'':>9} " + " ".join(f"{n[:19]:^19}" for n in names),
-        f"{'phi[deg]':>9} " + " ".join(f"{'j+ [um]':>9} {'j- [um]':>9}" for _ in names),
+    rows = [
+        [f"{p * DEG:.3f}"]
+        + [c for r in results.values() for c in (um(r.j_plus[k], r.engaged_plus[k]), um(r.j_minus[k], r.engaged_minus[k]))]
+        for k, p in enumerate(phi)
     ]
-    for k, p in enumerate(phi):
-        cells = [f"{_cell(r.j_plus[k], r.engaged_plus[k])} {_cell(r.j_minus[k], r.engaged_minus[k])}" for r in results.values()]
-        lines.append(f"{math.degrees(p):9.3f} " + " ".join(cells))
-    return "\n".join(lines)
+    return table(header, rows, groups=groups)
 
 
 def format_summary(name, res) -> str:
@@ -69,9 +90,9 @@ def format_summary(name, res) -> str:
     for label, j, eng in (("j+", res.j_plus, res.engaged_plus), ("j-", res.j_minus, res.engaged_minus)):
         s = flank_summary(res.phi, j, eng)
         zones = interference_zones(res.phi, j, eng)
-        ztext = ", ".join(f"{math.degrees(a):.2f}-{math.degrees(b):.2f} deg" for a, b in zones) or "none"
+        ztext = ", ".join(f"{a * DEG:.2f}-{b * DEG:.2f} deg" for a, b in zones) or "none"
         if np.isfinite(s.min):
-            where = f"{float(s.min) * UM:.4f} um at {math.degrees(float(s.argmin_phi)):.2f} deg"
+            where = f"{um(float(s.min), width=0, digits=4)} um at {float(s.argmin_phi) * DEG:.2f} deg"
         else:
             where = "no engaged tooth"
         lines.append(
@@ -122,17 +143,23 @@ def to_json(design, results) -> dict:
 
 
 def run(args) -> int:
+    check_outputs(args)
     design = design_from_args(args)
     methods = args.method or list(PRESETS)
-    results = evaluate(design, methods, args.flank_samples)
-    print(format_table(results))
-    print()
+    progress = Progress("compare", args.quiet)
+    results = evaluate(design, methods, args.flank_samples, progress)
+    report = Report()
+    report(format_table(results))
+    report()
     for name, r in results.items():
-        print(format_summary(name, r))
-    if args.plot:
-        plot(results, args.plot)
-        print(f"wrote {args.plot}")
-    if args.json:
-        write_json(args.json, to_json(design, results))
-        print(f"wrote {args.json}")
+        report(format_summary(name, r))
+    for path in destinations(args, "compare.png", "plot"):
+        plot(results, path)
+        print(f"wrote {path}")
+    for path in destinations(args, "compare.json", "json"):
+        write_json(path, to_json(design, results))
+        print(f"wrote {path}")
+    for path in destinations(args, "compare.txt"):
+        path.write_text(report.text())
+        print(f"wrote {path}")
     return 0
