@@ -15,7 +15,7 @@ import swgjax
 from optim import Objective, Settings, check, config_from_dict, optimize
 from optim._figures import optimization_figure
 from swgjax import fem
-from swgjax._compare import evaluate
+from swgjax._compare_cli import evaluate
 from swgjax.figures import backlash_figure
 from swgjax._sweep._figures import heatmap_figure, pareto_figure, tolerance_figure
 from swgjax.fem._figures import study_figures

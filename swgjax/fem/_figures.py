@@ -6,7 +6,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..figures import PHI, UM, figure_legend, finish, flank_panels, panels
-from ._compare import OWN_FEM_METRIC
+from ._study import OWN_FEM_METRIC
 
 FIELDS = (
     ("w", UM, "$w$", "µm"),
