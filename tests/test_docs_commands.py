@@ -1,0 +1,92 @@
+"""Every command line shown in README.md and docs/*.md runs as written.
+
+The ``swgjax ...`` lines of the sh/bash blocks are run in a fresh folder (with the
+repository's ``examples/`` beside them, as from the repository root) and must exit 0.
+``make ...`` lines are the suite and CI themselves, and ``pip``/``python -m venv``/
+``python -m pytest`` lines set up this very environment: they are not re-run. Benchmark
+lines (``python benchmarks/...``) take minutes each and are measured, not tested: their
+scripts must exist and compile, and their flags must be ones the script defines.
+"""
+
+from __future__ import annotations
+
+import os
+import py_compile
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "benchmarks" / "README.md"]
+NOT_RUN = ("make ", "pip ", "python3 -m venv", "python -m pytest", ". .venv")
+
+
+def _lines(text: str):
+    """Command lines of the code blocks: continuations joined, comments and ``;`` split.
+
+    Every line of a sh/bash block counts; of an untagged block, the lines that start like
+    a command (an untagged block may also hold output or TOML).
+    """
+    for lang, block in re.findall(r"```(\w*)\n(.*?)```", text, re.S):
+        if lang not in ("", "sh", "bash", "console", "shell"):
+            continue
+        for line in block.replace("\\\n", " ").splitlines():
+            code = line.split(" #", 1)[0].strip()
+            for part in re.split(r";|&&", code):
+                part = part.strip()
+                if part and (lang or part.startswith(("swgjax ", "python benchmarks/"))):
+                    yield part
+
+
+def _inline_benchmarks(text: str):
+    """Benchmark invocations written inline, e.g. in a table: `python benchmarks/x.py --flag`."""
+    return [m.strip() for m in re.findall(r"`(python benchmarks/[^`]+)`", text)]
+
+
+COMMANDS = sorted(
+    {(doc.relative_to(ROOT).as_posix(), line) for doc in DOCS for line in _lines(doc.read_text())}
+    | {(doc.relative_to(ROOT).as_posix(), line) for doc in DOCS for line in _inline_benchmarks(doc.read_text())}
+)
+SWGJAX = [c for c in COMMANDS if c[1].startswith("swgjax")]
+BENCHMARKS = [c for c in COMMANDS if c[1].startswith("python benchmarks/")]
+
+
+def test_every_shell_line_is_classified():
+    other = [c for c in COMMANDS if c not in SWGJAX and c not in BENCHMARKS and not c[1].startswith(NOT_RUN)]
+    assert not other, f"command lines the test does not know how to check: {other}"
+    assert len(SWGJAX) >= 10  # the parser finds the documented commands
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    """A fresh folder with examples/ as in the repository, and one compile cache for all."""
+    path = tmp_path_factory.mktemp("docs")
+    shutil.copytree(ROOT / "examples", path / "examples")
+    return path
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("doc,line", SWGJAX, ids=[f"{d}: {c[:60]}" for d, c in SWGJAX])
+def test_documented_command_runs(doc, line, workdir):
+    args = shlex.split(line)[1:]
+    env = dict(os.environ, SWGJAX_CACHE_DIR=str(workdir / ".cache"), MPLBACKEND="Agg")
+    out = subprocess.run(
+        [sys.executable, "-m", "swgjax", *args], cwd=workdir, env=env, capture_output=True, text=True, timeout=1200
+    )
+    assert out.returncode == 0, f"{doc}: `{line}` exited {out.returncode}:\n{out.stderr[-3000:]}"
+
+
+@pytest.mark.parametrize("doc,line", BENCHMARKS, ids=[f"{d}: {c[:60]}" for d, c in BENCHMARKS])
+def test_documented_benchmark_exists_and_takes_its_flags(doc, line):
+    words = shlex.split(line)
+    script = ROOT / words[1]
+    assert script.is_file(), f"{doc}: {words[1]} does not exist"
+    py_compile.compile(str(script), doraise=True)
+    source = script.read_text()
+    for flag in (w for w in words[2:] if w.startswith("--")):
+        assert f'"{flag.split("=")[0]}"' in source, f"{doc}: {script.name} defines no flag {flag}"
