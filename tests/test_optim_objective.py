@@ -9,14 +9,14 @@ import pytest
 
 import swgjax
 from optim import Objective, make_space, objective_terms, objective_value, teeth
-from optim._reference import reference_objective
 from reference import SEED
+from reference.objective import reference_objective
 
 SPACE = make_space(swgjax.seed_design())
 LO, HI = np.array(SPACE.lower), np.array(SPACE.upper)
 F = jax.jit(lambda x: objective_value(SPACE.design(x)))
 GRAD = jax.jit(jax.grad(lambda x: objective_value(SPACE.design(x))))
-TEETH = jax.jit(lambda d: teeth(d, swgjax.tooth_angles(d), "arclength:softmin", 32, 1e-4))
+TEETH = jax.jit(lambda d: teeth(d, swgjax.tooth_angles(d), Objective().options))
 POINTS = [SPACE.values(SPACE.base)] + [LO + (HI - LO) * t for t in np.random.default_rng(0).uniform(0.1, 0.9, (3, 4))]
 
 

@@ -1,8 +1,9 @@
-"""The default objective in plain numpy/scipy, on the independent reference of tests/reference.
+"""The default optim objective in plain numpy/scipy, on the independent numpy reference.
 
-For the benchmark and the tests only: it needs ``tests/`` on ``sys.path`` (``reference``
-package). It shares no code with the JAX objective (root finding by ``brentq`` and
-``quad``, flank windows by ``brentq``), so agreement is a real check of both.
+For the tests and ``benchmarks/bench_optim.py`` (``tests/`` on ``sys.path``). It shares no
+code with the JAX objective (root finding by ``brentq`` and ``quad``, flank windows by
+``brentq``), so agreement is a real check of both; it takes only the settings from
+``optim.Objective``.
 """
 
 from __future__ import annotations
@@ -12,7 +13,9 @@ import math
 import numpy as np
 from scipy import optimize, special
 
-from ._objective import Objective
+from optim import Objective
+
+from . import numpy_backlash as ref
 
 
 def _smooth_step(t):
@@ -26,9 +29,7 @@ def _hinge(x, width):
 
 def reference_teeth(params: dict, objective: Objective):
     """(phi, j₊, j₋, overlap₊, overlap₋) in µm, unmasked, by the numpy reference."""
-    from reference import numpy_backlash as ref
-
-    positioning, metric = objective.method.split(":")
+    positioning, metric = objective.options.method.split(":")
     if metric != "softmin":
         raise ValueError(f"the reference objective supports the softmin metric only, not {metric!r}")
     geo = ref.geometry(params)
@@ -48,10 +49,10 @@ def reference_teeth(params: dict, objective: Objective):
             out[row + 2, k] = min(rp(b) - ra2, rf2 - rp(a)) * 1e3
             lo = a if rp(a) >= ra2 else (optimize.brentq(lambda r: rp(r) - ra2, a, b, xtol=1e-14) if rp(b) >= ra2 else b)
             hi = b if rp(b) <= rf2 else optimize.brentq(lambda r: rp(r) - rf2, a, b, xtol=1e-14)
-            r = np.linspace(lo, max(hi, lo), objective.flank_samples)
+            r = np.linspace(lo, max(hi, lo), objective.options.flank_samples)
             r_p, theta = ref.flank_point(r, s, rho, phi1, mu, params, geo)
             g = ref.clearance(r_p, theta, s, phi * zf / zb, params, geo)
-            out[row, k] = -objective.tau * special.logsumexp(-g / objective.tau) * 1e3
+            out[row, k] = -objective.options.tau * special.logsumexp(-g / objective.options.tau) * 1e3
     return out
 
 
