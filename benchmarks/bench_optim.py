@@ -15,8 +15,8 @@ import numpy as np  # noqa: E402
 from scipy import optimize as so  # noqa: E402
 
 import optim  # noqa: E402
-from optim._reference import reference_objective  # noqa: E402
 from reference import SEED  # noqa: E402
+from reference.objective import reference_objective  # noqa: E402
 
 config = optim.config_from_dict({})
 space, objective = config.space, config.objective
@@ -28,10 +28,10 @@ def params(x):
 
 
 t = time.perf_counter()
-first = optim.optimize(*config, progress=False)
+first = optim.optimize(*config)
 t_first = time.perf_counter() - t
 t = time.perf_counter()
-res = optim.optimize(*config, progress=False)
+res = optim.optimize(*config)
 t_steady = time.perf_counter() - t
 
 calls = [0]
@@ -44,7 +44,7 @@ def fun(x):
 
 x0 = space.values(space.base)
 t = time.perf_counter()
-ref = so.minimize(fun, x0, method="L-BFGS-B", bounds=list(zip(space.lower, space.upper)), options=dict(maxiter=500))
+ref = so.minimize(fun, x0, method="L-BFGS-B", bounds=list(zip(space.lower, space.upper)), options=dict(maxiter=500))  # library units
 t_scipy = time.perf_counter() - t
 f_jax_ref = reference_objective(params(res.x), objective)
 
@@ -56,4 +56,4 @@ print(f"compile time ~ {t_first - t_steady:.1f} s; steady-state speed-up vs scip
       f"first-run ratio (incl. compile): {t_scipy / t_first:.2f}x")
 print(f"objective: optim {res.objective:.10g} (reference objective at optim's x: {f_jax_ref:.10g}), scipy {ref.fun:.10g}; "
       f"scipy - optim = {ref.fun - res.objective:.3g} (lower is better; the objective may be negative)")
-print("optim x:", np.round(res.x, 6), " scipy x:", np.round(ref.x, 6), " scipy message:", ref.message)
+print("optim x:", np.round(space.to_file(res.x), 6), " scipy x:", np.round(space.to_file(ref.x), 6), " scipy message:", ref.message)

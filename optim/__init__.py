@@ -11,20 +11,27 @@ is uniform over a fixed working zone of engaged teeth and free of interference
 """
 
 from ._config import Config as Config
+from ._config import backlash_options as backlash_options
 from ._config import config_from_dict as config_from_dict
 from ._config import load_config as load_config
 from ._driver import OPTIMIZERS as OPTIMIZERS
 from ._driver import REASONS as REASONS
-from ._driver import Driver as Driver
+from ._driver import Limits as Limits
 from ._driver import Settings as Settings
-from ._driver import driver as driver
+from ._driver import State as State
+from ._driver import Trace as Trace
+from ._driver import evaluate as evaluate
+from ._driver import init as init
+from ._driver import run as run
+from ._driver import step as step
 from ._objective import DEFAULT_WEIGHTS as DEFAULT_WEIGHTS
 from ._objective import TERMS as TERMS
 from ._objective import Objective as Objective
 from ._objective import objective_terms as objective_terms
 from ._objective import objective_value as objective_value
 from ._objective import rim_stress as rim_stress
-from ._optimize import loss as loss
+from ._optimize import Loss as Loss
+from ._optimize import as_data as as_data
 from ._optimize import optimize as optimize
 from ._result import Result as Result
 from ._result import Runs as Runs
@@ -35,5 +42,6 @@ from ._space import check_bounds as check_bounds
 from ._space import make_space as make_space
 from ._teeth import Teeth as Teeth
 from ._teeth import teeth as teeth
-from ._check import check as check
-from ._check import Check as Check
+from ._verify import VERIFY_OPTIONS as VERIFY_OPTIONS
+from ._verify import Verification as Verification
+from ._verify import verify as verify

@@ -1,20 +1,33 @@
-"""``swgjax optimize``: the design study from the command line (registered by entry point)."""
+"""``swgjax optimize``: the design study from the command line (registered by entry point).
+
+It follows the conventions of every ``swgjax`` command (:mod:`swgjax.cli`): inputs
+``--design``/``--config``, artifacts under fixed names in ``--out DIR``, ``--json``/``--plot``
+for the main result, ``--output`` for the final design, progress on stderr unless
+``--quiet``; every path is checked before the (long) computation starts.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 
 import swgjax
-from swgjax._cli_common import add_design_argument, design_from_args, json_list, write_json
+from swgjax import cli
 
-from ._check import Check, check
 from ._config import config_from_dict, load_config
 from ._optimize import optimize
 from ._result import Result
+from ._verify import Verification, verify
+
+ARTIFACTS = {
+    "design.toml": "the final design (readable by --design)",
+    "optimize.json": "initial and final design and objective, and the history (as --json)",
+    "optimize.png": "j+ and j- before and after, and the convergence (as --plot)",
+}
+"""The fixed file names of ``--out DIR``."""
 
 
 def register(subparsers) -> None:
@@ -23,35 +36,39 @@ def register(subparsers) -> None:
         help="optimize a design for uniform, interference-free backlash",
         description="Gradient-based design optimization (docs/optim.md) of the seed design or --design.",
     )
-    add_design_argument(p)
-    p.add_argument("--config", metavar="FILE.toml", help="variables, bounds, objective and optimizer (see optim._config)")
+    cli.add_design_argument(p)
+    cli.add_config_argument(p, what="study config: [variables], [backlash], [objective], [optimizer] (see docs/optim.md)")
     p.add_argument("--optimizer", choices=("lbfgs", "adam"), help="override [optimizer] name")
     p.add_argument("--steps", type=int, metavar="N", help="override [optimizer] steps")
     p.add_argument("--starts", type=int, metavar="S", help="override [optimizer] starts (multi-start, vmapped)")
     p.add_argument("--seed", type=int, metavar="K", help="override [optimizer] seed")
+    cli.add_out_argument(p, ARTIFACTS)
+    cli.add_json_argument(p, "initial/final design and objective and the history")
+    cli.add_plot_argument(p, "j+ and j- before/after and the convergence history")
     p.add_argument("--output", metavar="FILE.toml", help="write the final design (readable by swgjax compare --design)")
-    p.add_argument("--json", metavar="FILE", help="write initial/final design and objective and the history as JSON")
-    p.add_argument("--plot", metavar="FILE.png", help="plot j+ and j- before/after and the convergence history")
-    p.add_argument("--validate", action="store_true", help="rerun the final design through swgjax.fem, if installed")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--validate", action="store_true", help="rerun the final design through the linear FEM (swgjax.fem)")
+    cli.add_quiet_argument(p)
+    cli.add_renamed(p, "--no-progress", "--quiet")
     p.set_defaults(func=run)
 
 
 def _config(args):
-    design = design_from_args(args)
-    config = load_config(args.config, design) if args.config else config_from_dict({}, design)
+    design = cli.design_from_args(args)
+    config = load_config(cli.input_file(args.config, "--config"), design) if args.config else config_from_dict({}, design)
     overrides = {k: getattr(args, a) for k, a in (("name", "optimizer"), ("steps", "steps"), ("starts", "starts"), ("seed", "seed"))}
     overrides = {k: v for k, v in overrides.items() if v is not None}
     return config._replace(settings=dataclasses.replace(config.settings, **overrides)) if overrides else config
 
 
 def format_design(result: Result) -> str:
-    lines = [f"{'variable':>20} {'lower':>9} {'upper':>9} {'initial':>12} {'final':>12}  bound"]
+    """Bounds, start and result of every variable, in file keys and units."""
     sp = result.space
-    for i, name in enumerate(sp.names):
-        bound = result.active_bounds.get(name, "")
-        lines.append(f"{name:>20} {sp.lower[i]:9.4g} {sp.upper[i]:9.4g} {result.initial_x[i]:12.6f} {result.x[i]:12.6f}  {bound}")
-    return "\n".join(lines)
+    columns = [sp.to_file(v) for v in (sp.lower, sp.upper, result.initial_x, result.x)]
+    rows = [
+        [name, f"{columns[0][i]:.4g}", f"{columns[1][i]:.4g}", f"{columns[2][i]:.6f}", f"{columns[3][i]:.6f}", result.active_bounds.get(name, "")]
+        for i, name in enumerate(sp.names)
+    ]
+    return cli.table(["variable", "lower", "upper", "initial", "final", "bound"], rows)
 
 
 def format_terms(result: Result) -> str:
@@ -62,7 +79,7 @@ def format_terms(result: Result) -> str:
     return "\n".join(lines)
 
 
-def format_check(label: str, c: Check) -> str:
+def format_verification(label: str, c: Verification) -> str:
     return (
         f"{label}: {c.engaged} of {len(c.backlash.phi)} teeth engaged; j+ min {c.min_plus:.4f} um, "
         f"{c.interfering_plus} interfering; j- min {c.min_minus:.4f} um, {c.interfering_minus} interfering; "
@@ -70,19 +87,14 @@ def format_check(label: str, c: Check) -> str:
     )
 
 
-def format_teeth(before: Check, after: Check) -> str:
-    lines = [f"{'phi[deg]':>9} {'j+ before':>10} {'j+ after':>10} {'j- before':>10} {'j- after':>10}  [um, '-' = not engaged]"]
-
-    def cell(j, e):
-        return f"{j * 1e3:10.3f}" if e else f"{'-':>10}"
-
+def format_teeth(before: Verification, after: Verification) -> str:
+    """Per-tooth j+ and j- before and after, µm (``-`` = not engaged)."""
     b, a = before.backlash, after.backlash
-    for k, p in enumerate(b.phi):
-        lines.append(
-            f"{math.degrees(p):9.3f} {cell(b.j_plus[k], b.engaged_plus[k])} {cell(a.j_plus[k], a.engaged_plus[k])} "
-            f"{cell(b.j_minus[k], b.engaged_minus[k])} {cell(a.j_minus[k], a.engaged_minus[k])}"
-        )
-    return "\n".join(lines)
+    rows = [
+        [f"{math.degrees(p):.3f}", cli.um(b.j_plus[k], b.engaged_plus[k]), cli.um(a.j_plus[k], a.engaged_plus[k]), cli.um(b.j_minus[k], b.engaged_minus[k]), cli.um(a.j_minus[k], a.engaged_minus[k])]
+        for k, p in enumerate(b.phi)
+    ]
+    return cli.table(["phi[deg]", "j+ before[um]", "j+ after[um]", "j- before[um]", "j- after[um]"], rows)
 
 
 def to_json(result: Result) -> dict:
@@ -92,14 +104,14 @@ def to_json(result: Result) -> dict:
         "initial": {"design": swgjax.design_to_dict(result.initial_design), "objective": result.initial_objective},
         "final": {"design": swgjax.design_to_dict(result.design), "objective": result.objective},
         "history": {
-            "objective": json_list(h["objective"]),
-            "grad_norm": json_list(h["grad_norm"]),
-            "params": {name: json_list(v) for name, v in h["params"].items()},
+            "objective": cli.json_list(h["objective"]),
+            "grad_norm": cli.json_list(h["grad_norm"]),
+            "params": {name: cli.json_list(v) for name, v in h["params"].items()},
         },
     }
 
 
-def plot(result: Result, before: Check, after: Check, path) -> None:
+def plot(result: Result, before: Verification, after: Verification, path) -> None:
     """j₊ and j₋ (µm) against φ before and after, and the objective and gradient history."""
     import matplotlib
 
@@ -127,27 +139,29 @@ def plot(result: Result, before: Check, after: Check, path) -> None:
 
 
 def validate(design) -> str:
-    """FEM check (linear, default mesh) of the final design when ``swgjax.fem`` exists."""
-    if importlib.util.find_spec("swgjax.fem") is None:
-        return "FEM validation: not available (swgjax.fem is not installed in this build); nothing was checked"
-    from swgjax import fem
-
+    """FEM check of the final design: linear FEM, default mesh, ``min`` metric (swgjax.fem)."""
+    fem = swgjax.fem
     mesh = fem.build_mesh(design, fem.LEVELS["default"])
     res = fem.tooth_results(mesh, design, fem.solve_linear(mesh, design).u)
     counts = []
     for label, j in (("j+", res.j_plus_min), ("j-", res.j_minus_min)):
         engaged = np.isfinite(j)
-        bad = int(np.sum(engaged & (np.where(engaged, j, 0.0) < -1e-9)))
-        low = f"{np.min(j[engaged]) * 1e3:.4f} um" if engaged.any() else "no engaged tooth"
+        bad = int(np.sum(engaged & (np.where(engaged, j, 0.0) < -swgjax.CONTACT_TOL)))
+        low = f"{np.min(j[engaged]) * swgjax.UM:.4f} um" if engaged.any() else "no engaged tooth"
         counts.append((bad, f"{label}: min {low}, {bad} interfering"))
     verdict = "agrees: interference-free" if sum(c[0] for c in counts) == 0 else "disagrees: interference found"
     return f"FEM validation (linear FEM, default mesh, min metric): {verdict}; " + "; ".join(c[1] for c in counts)
 
 
 def run(args) -> int:
+    cli.check_outputs(args)  # every path before the computation
+    if args.config:
+        cli.input_file(args.config, "--config")
     config = _config(args)
-    result = optimize(*config, progress=False if args.no_progress else None)
-    before, after = check(result.initial_design), check(result.design)
+    progress = cli.Progress("optimize", args.quiet)
+    result = optimize(*config, progress=progress)
+    progress("verifying the start and the result by the hard min metric (256 flank samples) ...")
+    before, after = verify(result.initial_design), verify(result.design)
     print(format_design(result))
     print()
     print(format_terms(result))
@@ -166,20 +180,26 @@ def run(args) -> int:
         )
     print()
     print("per-tooth clearance by the hard min metric (256 flank samples):")
-    print(format_check("before", before))
-    print(format_check("after ", after))
+    print(format_verification("before", before))
+    print(format_verification("after ", after))
     print(format_teeth(before, after))
     if args.validate:
+        progress("FEM validation of the result (linear FEM, default mesh) ...")
         print(validate(result.design))
-    if args.output:
-        result.save_design(args.output)
-        print(f"wrote {args.output}")
-    else:
+    outputs = []
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        outputs += [(out / "design.toml", "design"), (out / "optimize.json", "json"), (out / "optimize.png", "plot")]
+    outputs += [(p, kind) for p, kind in ((args.output, "design"), (args.json, "json"), (args.plot, "plot")) if p]
+    if not any(kind == "design" for _, kind in outputs):
         print("\nfinal design (TOML):\n" + result.to_toml(), end="")
-    if args.json:
-        write_json(args.json, to_json(result))
-        print(f"wrote {args.json}")
-    if args.plot:
-        plot(result, before, after, args.plot)
-        print(f"wrote {args.plot}")
+    for path, kind in outputs:
+        if kind == "design":
+            result.save_design(path)
+        elif kind == "json":
+            cli.write_json(path, to_json(result))
+        else:
+            plot(result, before, after, path)
+        print(f"wrote {path}")
     return 0

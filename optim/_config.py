@@ -2,14 +2,18 @@
 
 Example (every table and key is optional; the values shown are the defaults)::
 
-    [variables]             # name = [lower, upper], TOML units (degrees for *_deg)
+    [variables]             # design key = [lower, upper], file units (degrees for *_deg)
     deformation = [0.8, 1.3]
     roller_angle_deg = [10.0, 40.0]
     addendum = [0.5, 1.2]
     pressure_angle_deg = [14.5, 27.5]
 
-    [objective]
+    [backlash]              # swgjax.Options of the objective's clearances (masked = false)
     method = "arclength:softmin"
+    flank_samples = 32
+    tau = 1e-4
+
+    [objective]
     zone_deg = 60.0         # the working zone that must stay engaged
     # ... any other field of optim.Objective (lengths in mm)
 
@@ -40,7 +44,8 @@ from ._driver import Settings
 from ._objective import Objective
 from ._space import DEFAULT_BOUNDS, Space, make_space
 
-_TABLES = ("variables", "objective", "optimizer")
+_TABLES = ("variables", "backlash", "objective", "optimizer")
+_MOVED = ("method", "flank_samples", "tau")  # [objective] keys that moved to [backlash]
 
 
 class Config(NamedTuple):
@@ -51,12 +56,22 @@ class Config(NamedTuple):
     settings: Settings
 
 
-def _fields(cls, values: dict, table: str) -> dict:
-    allowed = [f.name for f in dataclasses.fields(cls)]
+def _fields(cls, values: dict, table: str, hidden=()) -> dict:
+    allowed = [f.name for f in dataclasses.fields(cls) if f.name not in hidden]
     unknown = sorted(set(values) - set(allowed))
     if unknown:
         raise ValueError(f"[{table}]: unknown key(s) {', '.join(unknown)}: allowed are {', '.join(allowed)}")
     return values
+
+
+def backlash_options(table: dict) -> swgjax.Options:
+    """The objective's :class:`swgjax.Options` from a ``[backlash]`` table: the keys given
+    override the objective's defaults; ``masked`` is always False (the objective needs the
+    continuous extension of the clearances)."""
+    if table.get("masked", False) is not False:
+        raise ValueError(f"[backlash]: masked={table['masked']!r} is invalid: the objective always uses masked = false")
+    defaults = dataclasses.asdict(Objective().options)
+    return swgjax.Options.from_dict({**defaults, **table, "masked": False}, "[backlash]")
 
 
 def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Config:
@@ -75,10 +90,11 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
         if not isinstance(weights, dict):
             raise ValueError("[objective.weights] must be a table of term = weight")
         objective["weights"] = tuple(weights.items())
-    backlash = {k: objective.pop(k) for k in ("method", "flank_samples", "tau") if k in objective}
-    if backlash:
-        objective["options"] = swgjax.Options(**{"method": "arclength:softmin", **backlash, "masked": False})
-    objective = Objective(**_fields(Objective, objective, "objective"))
+    moved = [k for k in _MOVED if k in objective]
+    if moved:
+        raise ValueError(f"[objective]: {', '.join(moved)} moved to the [backlash] table (swgjax.Options): write them there")
+    objective = _fields(Objective, objective, "objective", hidden=("options",))
+    objective = Objective(**objective, options=backlash_options(values.get("backlash", {})))
     settings = Settings(**_fields(Settings, dict(values.get("optimizer", {})), "optimizer"))
     return Config(space, objective, settings)
 

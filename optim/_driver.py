@@ -1,14 +1,25 @@
-"""Jitted optax loops (adam, L-BFGS) over a batch of starts, with convergence and history.
+"""Jitted optax loops (L-BFGS, adam) over a batch of starts, as pure functions of pytree state.
 
-The loop runs in Python around one jitted, vmapped step so that a progress bar and the
-history can be updated between steps; the step is traced and compiled once per batch
-shape (:attr:`Driver.traces` counts traces). Every start stops on its own criterion:
+The shape follows optax (``init``/``update``) and optimistix (``minimise(fn, solver, y0,
+args)``): ``fun(u, args) -> (value, aux)`` is a hashable function of the unconstrained
+variables u (n,) and of ``args``, any pytree of arrays (for a study: the :class:`Space`,
+i.e. the base design's leaves and the bounds). Only ``fun`` and the optimizer ``name`` are
+static; ``args``, the state and the :class:`Limits` are data, so one compiled
+:func:`step` serves every base design, box and limit of the same static configuration
+and batch shape.
+
+- :func:`evaluate` (jitted): f, ∇_u f and the aux of ``fun`` at a batch of points; it
+  starts the loop and reports the end, with one compiled executable.
+- :func:`step` (jitted): one optimizer step of every start. L-BFGS takes f and ∇f of the
+  current iterate from the state (the zoom line search returns them at the new iterate),
+  so the step holds only the line search's evaluations of ``fun``.
+- :func:`run`: the Python loop around :func:`step` (history, progress callback).
+
+Every start stops on its own criterion, and is then frozen while the others go on:
 
 - gradient norm ‖∇_u f‖ ≤ ``gtol`` (u the unconstrained variables);
 - relative change |f_k − f_{k−1}| ≤ ``rtol``·max(|f_k|, 1e-300);
 - ``steps`` steps.
-
-A stopped start is frozen while the others go on.
 """
 
 from __future__ import annotations
@@ -16,8 +27,9 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import sys
-from typing import NamedTuple
+import time
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -66,80 +78,99 @@ class Settings:
             raise ValueError(f"learning_rate={self.learning_rate!r} is invalid: allowed is a number > 0")
 
 
+class Limits(NamedTuple):
+    """The data of the settings (changing them does not recompile)."""
+
+    steps: jax.Array
+    gtol: jax.Array
+    rtol: jax.Array
+    learning_rate: jax.Array
+
+    @classmethod
+    def of(cls, settings: Settings) -> Limits:
+        return cls(*(np.asarray(getattr(settings, k), dtype=float) for k in cls._fields))
+
+
 class State(NamedTuple):
     """Loop state of a batch of S starts over n unconstrained variables."""
 
     u: jax.Array  # (S, n) current iterates
     opt_state: optax.OptState  # optax state, batched over S
-    value: jax.Array  # (S,) objective at u (inf before the first step)
+    value: jax.Array  # (S,) objective at u
     grad: jax.Array  # (S, n) its gradient ∇_u f at u
     step: jax.Array  # (S,) steps taken
     reason: jax.Array  # (S,) int index into REASONS; 0 while running
 
 
-class Driver:
-    """A jitted, vmapped optimizer step for the objective ``fun(u) -> scalar``.
+def _optimizer(name: str, learning_rate) -> optax.GradientTransformationExtraArgs:
+    return optax.lbfgs() if name == "lbfgs" else optax.adam(learning_rate)
 
-    ``step(state, limits)`` takes ``limits = [steps, gtol, rtol]`` as data, so changing
-    them does not recompile; :attr:`traces` counts how often the step was traced.
-    """
 
-    def __init__(self, fun, name: str, learning_rate: float):
-        self.name = name
-        self.traces = 0
-        self._fun = fun
-        self._opt = optax.lbfgs() if name == "lbfgs" else optax.adam(learning_rate)
-        self.step = jax.jit(self._step)
+def _batched(one, u, *batched):
+    """``one`` over the leading (start) axis. A single start is not vmapped, so that the
+    line search's ``lax.cond`` stays a branch (vmap turns it into both branches)."""
+    if u.shape[0] == 1:
+        out = one(u[0], *(jax.tree_util.tree_map(lambda a: a[0], b) for b in batched))
+        return jax.tree_util.tree_map(lambda a: a[None], out)
+    return jax.vmap(one)(u, *batched)
 
-    def init(self, u0) -> State:
-        u0 = jnp.asarray(u0, dtype=float)
-        starts, n = u0.shape
-        state = State(
-            u=u0,
-            opt_state=jax.vmap(self._opt.init)(u0),
-            value=jnp.full(starts, jnp.inf),
-            grad=jnp.zeros((starts, n)),
-            step=jnp.zeros(starts, jnp.int32),
-            reason=jnp.zeros(starts, jnp.int32),
-        )
-        return _strong(state)  # optax marks some counters weak-typed: avoid a 2nd compile
 
-    def _one(self, u, opt_state, value, grad, step, reason, limits):
-        steps, gtol, rtol = limits[0], limits[1], limits[2]
-        if self.name == "lbfgs":
-            value, grad = optax.value_and_grad_from_state(self._fun)(u, state=opt_state)
-            updates, new_opt = self._opt.update(grad, opt_state, u, value=value, grad=grad, value_fn=self._fun)
+@functools.partial(jax.jit, static_argnames="fun")
+def evaluate(fun: Callable, u, args) -> tuple[jax.Array, jax.Array, Any]:
+    """(f, ∇_u f, aux) of ``fun(u, args) -> (value, aux)`` at every row of u (S, n)."""
+
+    def one(u):
+        (value, aux), grad = jax.value_and_grad(fun, has_aux=True)(u, args)
+        return value, grad, aux
+
+    return _batched(one, u)
+
+
+def init(fun: Callable, name: str, u0, args) -> tuple[State, Any]:
+    """The state at the starts ``u0`` (S, n), and the aux of ``fun`` there."""
+    u0 = jnp.asarray(u0, dtype=float)
+    value, grad, aux = evaluate(fun, u0, args)
+    opt = _optimizer(name, 1.0)  # the learning rate does not enter the optax state
+    state = State(
+        u=u0,
+        opt_state=jax.vmap(opt.init)(u0),
+        value=value,
+        grad=grad,
+        step=jnp.zeros(u0.shape[0], jnp.int32),
+        reason=jnp.zeros(u0.shape[0], jnp.int32),
+    )
+    return _strong(state), aux  # optax marks some counters weak-typed: avoid a 2nd compile
+
+
+@functools.partial(jax.jit, static_argnames=("fun", "name"))
+def step(fun: Callable, name: str, state: State, args, limits: Limits) -> State:
+    """One step of every running start (stopped starts are returned unchanged)."""
+    opt = _optimizer(name, limits.learning_rate)
+    value_fn = jax.jit(lambda u: fun(u, args)[0])  # one trace, shared by the line search
+
+    def one(u, opt_state, value, grad, step, reason):
+        if name == "lbfgs":
+            updates, new_opt = opt.update(grad, opt_state, u, value=value, grad=grad, value_fn=value_fn)
             new_u = optax.apply_updates(u, updates)
             new_value = optax.tree_utils.tree_get(new_opt, "value")  # f and ∇f at new_u
             new_grad = optax.tree_utils.tree_get(new_opt, "grad")
-        else:  # the first step only evaluates f and ∇f at the start
-            first = ~jnp.isfinite(value)
-            updates, new_opt = self._opt.update(grad, opt_state, u)
-            new_u = jnp.where(first, u, optax.apply_updates(u, updates))
-            new_opt = jax.tree_util.tree_map(lambda a, b: jnp.where(first, a, b), opt_state, new_opt)
-            new_value, new_grad = jax.value_and_grad(self._fun)(new_u)
-        small = jnp.linalg.norm(new_grad) <= gtol
-        flat = jnp.abs(new_value - value) <= rtol * jnp.maximum(jnp.abs(new_value), 1e-300)
-        new_reason = jnp.where(small, 1, jnp.where(flat, 2, jnp.where(step + 1 >= steps, 3, 0)))
+        else:
+            updates, new_opt = opt.update(grad, opt_state, u)
+            new_u = optax.apply_updates(u, updates)
+            new_value, new_grad = jax.value_and_grad(value_fn)(new_u)
+        small = jnp.linalg.norm(new_grad) <= limits.gtol
+        flat = jnp.abs(new_value - value) <= limits.rtol * jnp.maximum(jnp.abs(new_value), 1e-300)
+        new_reason = jnp.where(small, 1, jnp.where(flat, 2, jnp.where(step + 1 >= limits.steps, 3, 0)))
         new = (new_u, new_opt, new_value, new_grad, step + 1, new_reason)
         old = (u, opt_state, value, grad, step, reason)
         return jax.tree_util.tree_map(lambda a, b: jnp.where(reason > 0, a, b), old, new)
 
-    def _step(self, state: State, limits) -> State:
-        self.traces += 1  # runs only while tracing
-        out = jax.vmap(self._one, in_axes=(0, 0, 0, 0, 0, 0, None))(*state, limits)
-        return _strong(State(*out))
+    return _strong(State(*_batched(one, *state)))
 
 
 def _strong(tree):
     """The same pytree with strongly typed leaves of unchanged dtype."""
     return jax.tree_util.tree_map(lambda x: jax.lax.convert_element_type(x, jnp.asarray(x).dtype), tree)
-
-
-@functools.lru_cache(maxsize=16)
-def driver(fun, name: str, learning_rate: float) -> Driver:
-    """A cached :class:`Driver` (``fun`` must be hashable, e.g. a cached closure)."""
-    return Driver(fun, name, learning_rate)
 
 
 class Trace(NamedTuple):
@@ -150,33 +181,29 @@ class Trace(NamedTuple):
     u: np.ndarray  # (k, S, n) the iterates after step i
 
 
-def run(drv: Driver, u0, settings: Settings, progress: bool | None = None) -> tuple[State, Trace]:
-    """Run ``drv`` from the starts ``u0`` (S, n) until every start has stopped.
+def run(fun: Callable, u0, args, settings: Settings, progress: Callable[[str], None] | None = None) -> tuple[State, Any, Trace]:
+    """Minimize ``fun(·, args)`` from the starts ``u0`` (S, n) until every start has stopped.
 
-    ``progress=None`` shows a tqdm bar only when stderr is a terminal.
+    Returns the final state, the aux of ``fun`` at the starts and the history.
+    ``progress(message)``, if given, gets a line before the first :func:`evaluate` and
+    :func:`step` (which compile), then a line after the first step and about one a second.
     """
-    state = drv.init(u0)
-    limits = jnp.array([settings.steps, settings.gtol, settings.rtol], dtype=float)
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = None
-    if show:
-        from tqdm import tqdm
-
-        bar = tqdm(total=settings.steps, desc=f"optimize ({settings.name})", unit="step", leave=False)
+    say = progress or (lambda message: None)
+    say("compiling the objective and its gradient (on the first run of a configuration) ...")
+    state, aux = init(fun, settings.name, u0, args)
+    limits = Limits.of(settings)
     objective, grad_norm, iterates = [], [], []
-    try:
-        for _ in range(settings.steps):
-            state = drv.step(state, limits)
-            value, grad, reason = (np.asarray(a) for a in (state.value, state.grad, state.reason))
-            objective.append(value)
-            grad_norm.append(np.linalg.norm(grad, axis=-1))
-            iterates.append(np.asarray(state.u))
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(objective=f"{np.min(value):.6g}", grad=f"{np.max(grad_norm[-1]):.2e}")
-            if np.all(reason > 0):
-                break
-    finally:
-        if bar is not None:
-            bar.close()
-    return state, Trace(np.array(objective), np.array(grad_norm), np.array(iterates))
+    last = -math.inf
+    for _ in range(settings.steps):
+        state = step(fun, settings.name, state, args, limits)
+        value, grad, reason = (np.asarray(a) for a in (state.value, state.grad, state.reason))
+        objective.append(value)
+        grad_norm.append(np.linalg.norm(grad, axis=-1))
+        iterates.append(np.asarray(state.u))
+        done = bool(np.all(reason > 0))
+        if done or time.perf_counter() - last >= 1.0:
+            last = time.perf_counter()
+            say(f"{settings.name} step {len(objective)}: objective {np.min(value):.8g}, max gradient norm {np.max(grad_norm[-1]):.2e}")
+        if done:
+            break
+    return state, aux, Trace(np.array(objective), np.array(grad_norm), np.array(iterates))

@@ -16,7 +16,7 @@ ACTIVE_TOL = 1e-4
 
 @dataclasses.dataclass(frozen=True)
 class Runs:
-    """Every start of a multi-start run (S starts, n variables; TOML units)."""
+    """Every start of a multi-start run (S starts, n variables; library units)."""
 
     start: np.ndarray  # (S, n) starting variables
     x: np.ndarray  # (S, n) final variables
@@ -31,13 +31,15 @@ class Result:
 
     Attributes:
         space: the variables and bounds; ``space.base`` holds the fixed fields.
-        initial_x, x: variables (TOML units) at the start and at the result.
+        initial_x, x: variables (library units, as ``space.lower``) at the start and at
+            the result; ``space.to_file`` gives them in file units.
         initial_objective, objective: the objective there.
         initial_terms, terms: {term: value} there (µm-based units, see docs/optim.md).
-        history: {"objective": (k,), "grad_norm": (k,), "params": {name: (k,)}} of the
-            best start, one entry per step (the iterate after that step).
+        history: {"objective": (k,), "grad_norm": (k,), "params": {key: (k,)}} of the
+            best start, one entry per step (the iterate after that step); ``params`` by
+            file key in file units (degrees for ``*_deg``).
         steps, reason: steps taken and why the loop stopped (``optim.REASONS``).
-        gradient: ∂f/∂x at the result (per TOML unit of each variable).
+        gradient: ∂f/∂x at the result (per library unit of each variable).
         projected_grad_norm: ‖P(∂f/∂t)‖ with t = (x − lo)/(hi − lo) ∈ [0, 1] the scaled
             variables and P zeroing components at an active bound that point outward.
         active_bounds: {name: "lower" | "upper"} for variables at a bound.

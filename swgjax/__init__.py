@@ -11,6 +11,7 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
+from . import _cli_common as cli  # the command-line conventions, public for commands outside swgjax (optim)
 from ._backlash import Backlash as Backlash
 from ._backlash import backlash as backlash
 from ._backlash import reduce_angle as reduce_angle

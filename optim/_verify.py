@@ -11,7 +11,7 @@ import swgjax
 from ._teeth import UM
 
 
-class Check(NamedTuple):
+class Verification(NamedTuple):
     """Interference and near-contact figures of one design (clearances in µm)."""
 
     backlash: swgjax.Backlash  # per tooth, numpy (mm)
@@ -28,11 +28,11 @@ class Check(NamedTuple):
         return self.interfering_plus == 0 and self.interfering_minus == 0
 
 
-CHECK_OPTIONS = swgjax.Options("arclength:min", flank_samples=256)
-"""The hard check: the exact arc-length positioning, the ``min`` metric, dense samples."""
+VERIFY_OPTIONS = swgjax.Options("arclength:min", flank_samples=256)
+"""The hard verification: the exact arc-length positioning, the ``min`` metric, dense samples."""
 
 
-def check(design, options: swgjax.Options = CHECK_OPTIONS) -> Check:
+def verify(design, options: swgjax.Options = VERIFY_OPTIONS) -> Verification:
     """Per-tooth backlash of ``design`` by ``options`` (hard minimum) and its summary."""
     b = swgjax.backlash(design, options=options)
     b = swgjax.Backlash(*(np.asarray(x) for x in b))
@@ -41,7 +41,7 @@ def check(design, options: swgjax.Options = CHECK_OPTIONS) -> Check:
             raise FloatingPointError(f"swgjax.backlash returned NaN for an engaged flank of {design}")
     plus = swgjax.flank_summary(b.phi, b.j_plus, b.engaged_plus)
     minus = swgjax.flank_summary(b.phi, b.j_minus, b.engaged_minus)
-    return Check(
+    return Verification(
         backlash=b,
         engaged=int(np.sum(b.engaged)),
         interfering_plus=int(plus.interfering),
