@@ -7,11 +7,11 @@ from matplotlib.figure import Figure
 
 from swgjax.figures import figure_legend, finish, flank_panels, panels
 
-from ._check import Check
+from ._verify import Verification
 from ._result import Result
 
 
-def optimization_figure(result: Result, before: Check, after: Check) -> Figure:
+def optimization_figure(result: Result, before: Verification, after: Verification) -> Figure:
     """j₊, j₋ [µm] against φ before and after; objective − final and ‖∇_u f‖ per step (log).
 
     The objective is in the µm-based units of docs/optim.md; u are the unconstrained

@@ -12,13 +12,12 @@ from matplotlib.collections import QuadMesh
 from matplotlib.figure import Figure
 
 import swgjax
-from optim import Objective, Settings, check, config_from_dict, optimize
+from optim import Objective, Settings, config_from_dict, optimize, verify
 from optim._figures import optimization_figure
 from swgjax import fem
 from swgjax._compare_cli import evaluate
-from swgjax.figures import backlash_figure
-from swgjax._sweep._figures import heatmap_figure, pareto_figure, tolerance_figure
-from swgjax.fem._figures import study_figures
+from swgjax import backlash_figure, heatmap_figure, pareto_figure, tolerance_figure
+from swgjax.fem import study_figures
 
 UNIT = re.compile(r"\[[^\]]+\]")
 GRID = 8
@@ -94,9 +93,9 @@ def test_study_figures(pure):
 
 def test_optimization_figure(pure):
     config = config_from_dict({})
-    result = optimize(config.space, Objective(options=swgjax.Options("arclength:tip", masked=False)), Settings(steps=3), progress=False)
+    result = optimize(config.space, Objective(options=swgjax.Options("arclength:tip", masked=False)), Settings(steps=3), progress=None)
     quick = swgjax.Options("arclength:min", flank_samples=32)
-    fig = pure(optimization_figure, result, check(result.initial_design, quick), check(result.design, quick))
+    fig = pure(optimization_figure, result, verify(result.initial_design, quick), verify(result.design, quick))
     assert_labelled(fig)
     assert_own_scales(fig)
     assert_one_legend(fig)
@@ -130,7 +129,7 @@ def test_pareto_figure(pure, grid_sweep):
 
 
 def test_tolerance_figure(pure):
-    r = swgjax.tolerance_study(swgjax.seed_design(), swgjax.Tolerances(w0=0.002), 16, method="linear:tip", progress=False)
+    r = swgjax.tolerance_study(swgjax.seed_design(), swgjax.Tolerances(w0=0.002), 16, method="linear:tip", progress=None)
     fig = pure(tolerance_figure, r)
     assert_labelled(fig)
     assert_one_legend(fig)

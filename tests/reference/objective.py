@@ -1,8 +1,9 @@
-"""The default objective in plain numpy/scipy, on the independent reference of tests/reference.
+"""The default optim objective in plain numpy/scipy, on the independent numpy reference.
 
-For the benchmark and the tests only: it needs ``tests/`` on ``sys.path`` (``reference``
-package). It shares no code with the JAX objective (root finding by ``brentq`` and
-``quad``, flank windows by ``brentq``), so agreement is a real check of both.
+For the tests and ``benchmarks/bench_optim.py`` (``tests/`` on ``sys.path``). It shares no
+code with the JAX objective (root finding by ``brentq`` and ``quad``, flank windows by
+``brentq``), so agreement is a real check of both; it takes only the settings from
+``optim.Objective``.
 """
 
 from __future__ import annotations
@@ -12,7 +13,9 @@ import math
 import numpy as np
 from scipy import optimize, special
 
-from ._objective import Objective
+from optim import Objective
+
+from . import numpy_backlash as ref
 
 
 def _smooth_step(t):
@@ -26,8 +29,6 @@ def _hinge(x, width):
 
 def reference_teeth(params: dict, objective: Objective):
     """(phi, j₊, j₋, overlap₊, overlap₋) in µm, unmasked, by the numpy reference."""
-    from reference import numpy_backlash as ref
-
     positioning, metric = objective.options.method.split(":")
     if metric != "softmin":
         raise ValueError(f"the reference objective supports the softmin metric only, not {metric!r}")
