@@ -129,7 +129,7 @@ def test_pareto_figure(pure, grid_sweep):
 
 
 def test_tolerance_figure(pure):
-    r = swgjax.tolerance_study(swgjax.seed_design(), swgjax.Tolerances(w0=0.002), 16, method="linear:tip", progress=None)
+    r = swgjax.tolerance_study(swgjax.seed_design(), swgjax.Tolerances(w0=0.002), 16, options=swgjax.Options("linear:tip"))
     fig = pure(tolerance_figure, r)
     assert_labelled(fig)
     assert_one_legend(fig)
