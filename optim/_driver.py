@@ -36,6 +36,8 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+import swgjax
+
 OPTIMIZERS = ("lbfgs", "adam")
 REASONS = ("running", "gradient norm", "relative change", "max steps")
 
@@ -66,16 +68,10 @@ class Settings:
         if self.name not in OPTIMIZERS:
             raise ValueError(f"optimizer={self.name!r} is invalid: allowed are " + ", ".join(OPTIMIZERS))
         for key in ("steps", "starts", "seed"):
-            value = getattr(self, key)
-            low = 0 if key == "seed" else 1
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ValueError(f"{key}={value!r} is invalid: allowed is an integer >= {low}")
-        for key in ("learning_rate", "gtol", "rtol"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{key}={value!r} is invalid: allowed is a finite number >= 0")
-        if not self.learning_rate > 0:
-            raise ValueError(f"learning_rate={self.learning_rate!r} is invalid: allowed is a number > 0")
+            swgjax.check_integer(key, getattr(self, key), 0 if key == "seed" else 1)
+        for key in ("gtol", "rtol"):
+            swgjax.check_number(key, getattr(self, key), low=0.0)
+        swgjax.check_number("learning_rate", self.learning_rate, low=0.0, low_open=True)
 
 
 class Limits(NamedTuple):

@@ -59,6 +59,8 @@ from ._summary import interfering as interfering
 from ._units import CONTACT_TOL as CONTACT_TOL
 from ._units import DEG as DEG
 from ._units import UM as UM
+from ._units import integer as check_integer
+from ._units import number as check_number
 from ._validate import valid_mask as valid_mask
 from ._validate import violations as violations
 from ._wave_generator import BETA_LIMIT as BETA_LIMIT

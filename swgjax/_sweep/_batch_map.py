@@ -27,6 +27,8 @@ from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from tqdm.auto import tqdm
 
+from .._units import integer
+
 BATCH_AXIS = "batch"
 
 
@@ -57,8 +59,7 @@ def chunk_rows(n: int, chunk_size, n_devices: int) -> int:
     Batches of different sizes (e.g. with different numbers of invalid designs skipped)
     thus share at most log2(chunk_size) + 1 compiled shapes.
     """
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ValueError(f"chunk_size={chunk_size!r} is invalid: allowed is an integer >= 1")
+    integer("chunk_size", chunk_size)
     rows = min(int(chunk_size), 1 << max(n - 1, 0).bit_length())
     return n_devices * math.ceil(rows / n_devices)
 

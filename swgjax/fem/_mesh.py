@@ -29,6 +29,7 @@ import numpy as np
 
 from .._geometry import geometry
 from .._profiles import fs_half_angle
+from .._units import integer
 from ._element import GAUSS_POINTS, batched_jacobian_det, shape
 
 
@@ -123,8 +124,7 @@ def validate_inputs(design, resolution: Resolution) -> None:
             "multiple of 4 (half teeth on both symmetry lines)"
         )
     for name, value in resolution._asdict().items():
-        if not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"resolution.{name}={value!r} is invalid: allowed is an integer >= 1")
+        integer(f"resolution.{name}", value)
     if resolution.rim % 2:
         raise ValueError(
             f"resolution.rim={resolution.rim} is invalid: allowed is an even integer >= 2 "

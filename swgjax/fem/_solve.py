@@ -27,6 +27,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .._wave_generator import displacement
+from .._units import integer, number
 from ._assembly import assemble, assembler, element_state
 
 
@@ -167,10 +168,8 @@ def solve_nonlinear(
     ``max_iterations``.
     """
     material.validate()
-    if not (isinstance(steps, (int, np.integer)) and steps >= 1):
-        raise ValueError(f"steps={steps!r} is invalid: allowed is an integer >= 1")
-    if not tol > 0:
-        raise ValueError(f"tol={tol} is invalid: allowed is tol > 0")
+    integer("steps", steps)
+    number("tol", tol, low=0.0, low_open=True)
     t0 = time.perf_counter()
     asm = assembler(mesh)
     con = constraints(mesh, design)
