@@ -15,6 +15,7 @@ from ._backlash import parse_method as parse_method
 from ._backlash import tooth_angles as tooth_angles
 from ._clearance import METRICS as METRICS
 from ._clearance import clearance as clearance
+from ._compile_cache import enable_compile_cache as enable_compile_cache
 from ._design import Design as Design
 from ._design import seed_design as seed_design
 from ._geometry import Geometry as Geometry
