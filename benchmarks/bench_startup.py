@@ -14,8 +14,10 @@ pays for writing the cache).
 The commands run with ``JAX_LOG_COMPILES=1``; their stderr is parsed for the time JAX
 spent tracing, lowering (jaxpr → MLIR) and in XLA compilation (a cache hit still logs an
 "XLA compilation", i.e. loading the executable), and for the number of compilations and
-persistent cache hits. What the cache cannot save in a warm run is the rest: Python
-start and ``import swgjax``, tracing and lowering, and the computation itself.
+persistent cache hits. The sums can overlap: a program compiled while another function is
+being traced (e.g. eager work on first use under ``jit``) counts in both, so "rest" can
+come out too small. What the cache cannot save in a warm run is everything but the XLA
+time: Python start and ``import swgjax``, tracing and lowering, and the computation itself.
 """
 
 from __future__ import annotations
