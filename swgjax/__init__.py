@@ -21,6 +21,7 @@ from ._bounds import box_points as box_points
 from ._bounds import check_box as check_box
 from ._bounds import checked_bounds as checked_bounds
 from ._clearance import clearance as clearance
+from ._compile_cache import enable_compile_cache as enable_compile_cache
 from ._design import FIELDS as FIELDS
 from ._design import REAL_FIELDS as REAL_FIELDS
 from ._design import STATIC_FIELDS as STATIC_FIELDS
