@@ -18,7 +18,6 @@ import swgjax
 from swgjax import cli
 
 from ._config import config_from_dict, load_config
-from ._figures import optimization_figure
 from ._optimize import optimize
 from ._result import Result
 from ._verify import Verification, verify
@@ -176,6 +175,8 @@ def run(args) -> int:
         elif kind == "json":
             cli.write_json(path, to_json(result))
         else:
+            from ._figures import optimization_figure  # matplotlib only when a plot is asked for
+
             cli.save_figure(optimization_figure(result, before, after), path)
         print(f"wrote {path}")
     return 0

@@ -74,11 +74,11 @@ from .._io import design_from_dict, design_to_dict, field_of_key, from_file_unit
 from .._options import Options
 from .._rim import DEFAULT_STRAIN_LIMIT, check_rim_strain
 from .._units import UM, integer, number
-from ._figures import heatmap_figure, pareto_figure, tolerance_figure
 from ._metrics import FIELDS
-from ._run import sweep
-from ._sampling import SAMPLERS, sample
-from ._tolerance import Tolerances, tolerance_study
+from ._sampling import SAMPLERS
+
+# The sweep machinery, scipy.stats and matplotlib load inside the commands, not when the
+# CLI registers its arguments.
 
 
 def _doc_section(first: str, last: str | None = None) -> str:
@@ -356,6 +356,10 @@ def _file_value(field, value) -> str:
 
 
 def run_sweep(args) -> int:
+    from ._figures import heatmap_figure, pareto_figure
+    from ._run import sweep
+    from ._sampling import sample
+
     check_outputs(args)
     devices = cpu_devices(args.cpu_devices)  # before any JAX work (the base design's rim check)
     c = load_config(args.config, args)
@@ -397,6 +401,8 @@ def run_sweep(args) -> int:
 def tolerances_from_args(args):
     """The :class:`swgjax.Tolerances` of the ``--sigma-*`` flags and ``[tolerances]`` of ``--config``,
     and the ``[backlash]`` table; a sigma given by both is an error, all zero is an error."""
+    from ._tolerance import Tolerances
+
     cfg = _read_config(args.config, _TOLERANCE_TABLES) if args.config else {}
     table = cfg.get("tolerances", {})
     sigmas = {}
@@ -431,6 +437,9 @@ def tolerance_payload(design, tol, r) -> dict:
 
 
 def run_tolerance(args) -> int:
+    from ._figures import tolerance_figure
+    from ._tolerance import tolerance_study
+
     check_outputs(args)
     integer("--samples", args.samples)
     if not 0 < args.confidence < 1:

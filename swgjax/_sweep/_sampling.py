@@ -10,7 +10,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-from scipy.stats import qmc
 
 from .._bounds import checked_bounds
 from .._units import integer
@@ -52,6 +51,8 @@ def sample(bounds: Mapping, count, sampler: str = "sobol", seed: int = 0) -> dic
         mesh = np.meshgrid(*axes, indexing="ij")
         return {n: m.reshape(-1) for n, m in zip(names, mesh)}
     n = integer("count", count)
+    from scipy.stats import qmc  # scipy.stats costs ~1 s to import: only when sampling
+
     if sampler == "random":
         unit = np.random.default_rng(seed).random((n, len(names)))
     elif sampler == "sobol":

@@ -15,7 +15,6 @@ from ._study import linear_vs_nonlinear as linear_vs_nonlinear
 from ._study import method_errors as method_errors
 from ._study import run_study as run_study
 from ._study import verdicts as verdicts
-from ._figures import study_figures as study_figures
 from ._inp import inp_text as inp_text
 from ._inp import read_ccx_displacements as read_ccx_displacements
 from ._inp import write_inp as write_inp
@@ -44,3 +43,11 @@ from ._solve import Solution as Solution
 from ._solve import constraints as constraints
 from ._solve import solve_linear as solve_linear
 from ._solve import solve_nonlinear as solve_nonlinear
+
+
+def __getattr__(name):  # PEP 562: the figures (matplotlib) load on first use
+    if name == "study_figures":
+        from ._figures import study_figures
+
+        return study_figures
+    raise AttributeError(f"module 'swgjax.fem' has no attribute {name!r}")

@@ -21,7 +21,6 @@ from .._cli_common import (
     write_json,
 )
 from .._units import integer
-from ._figures import study_figures
 from ._inp import write_inp
 from ._mesh import LEVELS, Resolution, build_mesh, validate_inputs
 from ._post import rim_von_mises, tooth_results
@@ -180,6 +179,8 @@ def run_validate(args) -> int:
     ver = verdicts(study)
     report(format_verdicts(ver))
     if args.out is not None:
+        from ._figures import study_figures  # matplotlib only when figures are written
+
         for name, fig in study_figures(study).items():
             for path in destinations(args, f"{name}.png"):
                 save_figure(fig, path)
