@@ -8,6 +8,7 @@ criterion by which commands refuse designs bent past an elastic limit.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import jax
@@ -32,9 +33,14 @@ def rim_bending_strain(design, phi):
     return design.rim_thickness / 2 * jnp.abs(curvature)
 
 
+@functools.partial(jax.jit, static_argnums=1)
+def _max_strain(design, samples: int):
+    return jnp.max(rim_bending_strain(design, jnp.linspace(0.0, math.pi / 2, samples)))
+
+
 def max_rim_bending_strain(design, samples: int = 181) -> float:
     """Largest rim bending strain over 0 ≤ φ ≤ π/2 (sampled; concrete design)."""
-    return float(jnp.max(rim_bending_strain(design, jnp.linspace(0.0, math.pi / 2, samples))))
+    return float(_max_strain(design, samples))
 
 
 def check_rim_strain(design, limit: float = DEFAULT_STRAIN_LIMIT) -> None:

@@ -59,7 +59,14 @@ def tables(points: tuple[tuple[float, float], ...] = tuple(map(tuple, GAUSS_POIN
     """
     p = np.asarray(points, float)
     with jax.ensure_compile_time_eval():  # constants, even when first asked for under jit
-        return np.asarray(jax.vmap(shape)(p[:, 0], p[:, 1])), np.asarray(jax.vmap(shape_grad)(p[:, 0], p[:, 1]))
+        n, dn = _tables(p)
+    return np.asarray(n), np.asarray(dn)
+
+
+@jax.jit
+def _tables(p):
+    """Shape functions and their reference gradients at points p (P, 2): one compiled call."""
+    return jax.vmap(shape)(p[:, 0], p[:, 1]), jax.vmap(shape_grad)(p[:, 0], p[:, 1])
 
 
 def jacobian(X, dn_ref=None):
@@ -133,6 +140,9 @@ batched_force_and_tangent = jax.jit(
     jax.vmap(force_and_tangent, in_axes=(0, 0, None, None, None)), static_argnums=4
 )
 """``force_and_tangent`` vmapped over elements: (X (E, 8, 2), u (E, 8, 2), E, ν, nonlinear)."""
+
+compiled_von_mises = jax.jit(von_mises)
+"""``von_mises`` of stress arrays, compiled once per shape."""
 
 batched_jacobian_det = jax.jit(jax.vmap(lambda X: jnp.linalg.det(jacobian(X))))
 """det(dx/dξ) at the 9 Gauss points of every element, (E, 9)."""

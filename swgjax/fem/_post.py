@@ -19,11 +19,14 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import numpy as np
 
 from .._clearance import clearance
 from .._geometry import geometry
-from ._element import batched_cauchy, tables, von_mises
+from ._element import batched_cauchy, compiled_von_mises, tables
+
+_clearance = jax.jit(clearance)  # one compiled program per shape, not one per operation
 
 EDGE_SAMPLES = 33  # points per flank edge for the ``min`` metric (ends included)
 _BISECTIONS = 60
@@ -145,11 +148,11 @@ def tooth_results(mesh, design, u) -> ToothResults:
     tips[0, 0] = _mirror(tips[0, 1], 0)
     tips[last, 1] = _mirror(tips[last, 0], last)
     side = np.array([-1.0, 1.0])
-    gt, in_tip = clearance(design, tips[..., 0], tips[..., 1], phi[:, None], side)
+    gt, in_tip = _clearance(design, tips[..., 0], tips[..., 1], phi[:, None], side)
     j_tip = np.where(np.asarray(in_tip), np.asarray(gt), np.nan)
 
     pts, ok = _window_points(_flank_edges(mesh, x), float(g.ra2), float(g.rf2))  # (T, 2, M, 2)
-    gm, _ = clearance(design, pts[..., 0], pts[..., 1], phi[:, None, None], side[None, :, None])
+    gm, _ = _clearance(design, pts[..., 0], pts[..., 1], phi[:, None, None], side[None, :, None])
     gm = np.where(ok, np.asarray(gm), np.inf)
     j_min = np.where(ok.any(-1), gm.min(-1), np.nan)
     w, v, theta_v, phi1, mu, rho = neutral_results(mesh, u)
@@ -185,7 +188,7 @@ def rim_von_mises(mesh, u, material, nonlinear: bool) -> RimStress:
     rim = np.flatnonzero(mesh.tooth_of < 0)
     X = mesh.nodes[mesh.elements[rim]]
     n_gauss, dn_gauss = tables()
-    vm = np.asarray(von_mises(batched_cauchy(X, u[mesh.elements[rim]], E, nu, nonlinear, dn_gauss)))
+    vm = np.asarray(compiled_von_mises(batched_cauchy(X, u[mesh.elements[rim]], E, nu, nonlinear, dn_gauss)))
     pts = np.einsum("ga,eai->egi", n_gauss, X)
     e, q = np.unravel_index(np.argmax(vm), vm.shape)
     p = pts[e, q]
@@ -195,7 +198,7 @@ def rim_von_mises(mesh, u, material, nonlinear: bool) -> RimStress:
     inner = rim[on_inner[first[:, 0]] & on_inner[first[:, 1]]]  # η = −1 edge on r_in
     Xi = mesh.nodes[mesh.elements[inner]]
     n_inner, dn_inner = tables(_INNER_POINTS)
-    vi = np.asarray(von_mises(batched_cauchy(Xi, u[mesh.elements[inner]], E, nu, nonlinear, dn_inner))).ravel()
+    vi = np.asarray(compiled_von_mises(batched_cauchy(Xi, u[mesh.elements[inner]], E, nu, nonlinear, dn_inner))).ravel()
     ti = _angle(np.einsum("ga,eai->egi", n_inner, Xi)).ravel()
     order = np.argsort(ti)
     vi, ti = vi[order], ti[order]
