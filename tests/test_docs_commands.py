@@ -39,7 +39,8 @@ def _lines(text: str):
             code = line.split(" #", 1)[0].strip()
             for part in re.split(r";|&&", code):
                 part = part.strip()
-                if part and (lang or part.startswith(("swgjax ", "python benchmarks/"))):
+                output = re.match(r"swgjax [\w-]+: ", part)  # a message a command printed
+                if part and not output and (lang or part.startswith(("swgjax ", "python benchmarks/"))):
                     yield part
 
 
