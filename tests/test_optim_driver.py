@@ -152,7 +152,7 @@ def test_cli_writes_json_toml_and_plot(tmp_path, capsys):
     assert swgjax.design_to_dict(final) == payload["final"]["design"]
     assert sorted(p.name for p in folder.iterdir()) == ["design.toml", "optimize.json", "optimize.png"]
     assert json.loads((folder / "optimize.json").read_text()) == payload
-    assert main(["compare", "--design", str(out), "--method", "arclength"]) == 0
+    assert main(["compare", "--design", str(out), "--method", "arclength", "--quiet"]) == 0
     terms = {k: float(v) for k, v in objective_terms(swgjax.seed_design()).items()}
     expected = terms["uniformity"] + 10 * terms["interference"] + terms["engagement"] + terms["contact"]
     assert payload["initial"]["objective"] == pytest.approx(expected, rel=1e-9)
