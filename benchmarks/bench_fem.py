@@ -32,8 +32,7 @@ from swgjax.fem import (
     tooth_results,
     write_inp,
 )
-from swgjax.fem._assembly import assemble, assembler, element_state
-from swgjax.fem._element import shape
+from swgjax.fem import assemble, assembler, element_state, shape
 
 UM = 1e3
 

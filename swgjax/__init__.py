@@ -5,13 +5,12 @@ needs it. The analytic pipeline is imported here; the FEM model (:mod:`swgjax.fe
 sweeps and the tolerance study (and with them scipy and matplotlib) load on first use.
 """
 
-import importlib as _importlib
-
 import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
 from . import _cli_common as cli  # the command-line conventions, public for commands outside swgjax (optim)
+from ._lazy import lazy_attributes as _lazy_attributes
 from ._backlash import Backlash as Backlash
 from ._backlash import backlash as backlash
 from ._backlash import reduce_angle as reduce_angle
@@ -89,13 +88,7 @@ _LAZY = {
 """Public names whose modules import scipy, matplotlib or the FEM: loaded on first use."""
 
 
-def __getattr__(name):  # PEP 562
-    if name not in _LAZY:
-        raise AttributeError(f"module 'swgjax' has no attribute {name!r}")
-    module = _importlib.import_module(_LAZY[name])
-    value = module if module.__name__ == f"swgjax.{name}" else getattr(module, name)
-    globals()[name] = value
-    return value
+__getattr__ = _lazy_attributes(__name__, _LAZY)
 
 
 def __dir__():

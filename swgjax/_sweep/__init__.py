@@ -4,22 +4,17 @@ Names load on first use, so that a command that only registers its arguments (th
 does not pay for scipy.stats and the sweep machinery.
 """
 
-import importlib as _importlib
+from .._lazy import lazy_attributes as _lazy_attributes
 
-_NAMES = {
-    "SweepResult": "._run",
-    "sweep": "._run",
-    "SAMPLERS": "._sampling",
-    "sample": "._sampling",
-    "Tolerances": "._tolerance",
-    "ToleranceResult": "._tolerance",
-    "tolerance_study": "._tolerance",
-}
-
-
-def __getattr__(name):  # PEP 562
-    if name not in _NAMES:
-        raise AttributeError(f"module 'swgjax._sweep' has no attribute {name!r}")
-    value = getattr(_importlib.import_module(_NAMES[name], __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = _lazy_attributes(
+    __name__,
+    {
+        "SweepResult": "swgjax._sweep._run",
+        "sweep": "swgjax._sweep._run",
+        "SAMPLERS": "swgjax._sweep._sampling",
+        "sample": "swgjax._sweep._sampling",
+        "Tolerances": "swgjax._sweep._tolerance",
+        "ToleranceResult": "swgjax._sweep._tolerance",
+        "tolerance_study": "swgjax._sweep._tolerance",
+    },
+)

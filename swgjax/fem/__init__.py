@@ -15,6 +15,11 @@ from ._study import linear_vs_nonlinear as linear_vs_nonlinear
 from ._study import method_errors as method_errors
 from ._study import run_study as run_study
 from ._study import verdicts as verdicts
+from .._lazy import lazy_attributes as _lazy_attributes
+from ._assembly import assemble as assemble
+from ._assembly import assembler as assembler
+from ._assembly import element_state as element_state
+from ._element import shape as shape
 from ._inp import inp_text as inp_text
 from ._inp import read_ccx_displacements as read_ccx_displacements
 from ._inp import write_inp as write_inp
@@ -45,9 +50,5 @@ from ._solve import solve_linear as solve_linear
 from ._solve import solve_nonlinear as solve_nonlinear
 
 
-def __getattr__(name):  # PEP 562: the figures (matplotlib) load on first use
-    if name == "study_figures":
-        from ._figures import study_figures
-
-        return study_figures
-    raise AttributeError(f"module 'swgjax.fem' has no attribute {name!r}")
+# The figures (matplotlib) load on first use.
+__getattr__ = _lazy_attributes(__name__, {"study_figures": "swgjax.fem._figures"})
