@@ -58,8 +58,8 @@ def commands(work: Path) -> dict[str, list[str]]:
         "import": [PYTHON, "-c", "import swgjax"],
         "compare": SWGJAX + ["compare"],
         "fem": SWGJAX + ["fem", "--quiet"],
-        "optimize": SWGJAX + ["optimize", "--no-progress"],
-        "sweep": SWGJAX + ["sweep", "--config", str(work / "sweep.toml"), "--out", str(work / "sweep_out"), "--no-progress"],
+        "optimize": SWGJAX + ["optimize", "--quiet"],
+        "sweep": SWGJAX + ["sweep", "--config", str(work / "sweep.toml"), "--out", str(work / "sweep_out"), "--quiet"],
     }
 
 
