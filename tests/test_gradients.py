@@ -1,6 +1,7 @@
 """Gradients: against central differences, implicit against unrolled, and finiteness."""
 
 import dataclasses
+import functools
 import math
 
 import jax
@@ -27,6 +28,14 @@ def _distribution(method, phi=None, **kw):
     return f, x0
 
 
+@functools.lru_cache(maxsize=None)
+def _compiled(method):
+    """(jit(f), jit(jacfwd(f)), x0) of :func:`_distribution`, compiled once per method for
+    every test of this module (the forward-mode Jacobian is shared by two tests)."""
+    f, x0 = _distribution(method)
+    return jax.jit(f), jax.jit(jax.jacfwd(f)), x0
+
+
 def _central_difference(f, x0, k, h):
     e = jnp.zeros_like(x0).at[k].set(h)
     return (f(x0 + e) - f(x0 - e)) / (2 * h)
@@ -34,11 +43,11 @@ def _central_difference(f, x0, k, h):
 
 @pytest.mark.parametrize("method", list(swgjax.PRESETS) + ["arclength:softmin", "arclength:tip"])
 def test_jacobian_matches_central_differences(method):
-    f, x0 = _distribution(method)
-    jac = jax.jit(jax.jacfwd(f))(x0)
+    f, jacfwd, x0 = _compiled(method)
+    jac = jacfwd(x0)
     assert np.all(np.isfinite(jac))
     for k, name in enumerate(VARIABLES):
-        fd = _central_difference(jax.jit(f), x0, k, 1e-6 * max(1.0, abs(float(x0[k]))))
+        fd = _central_difference(f, x0, k, 1e-6 * max(1.0, abs(float(x0[k]))))
         scale = float(jnp.max(jnp.abs(fd)))
         assert scale > 0, name
         err = float(jnp.max(jnp.abs(jac[:, k] - fd)))
@@ -47,7 +56,8 @@ def test_jacobian_matches_central_differences(method):
 
 def test_reverse_mode_equals_forward_mode():
     f, x0 = _distribution("arclength")
-    np.testing.assert_allclose(jax.jit(jax.jacrev(f))(x0), jax.jit(jax.jacfwd(f))(x0), rtol=1e-10, atol=1e-14)
+    _, jacfwd, _ = _compiled("arclength")  # the same program as test_jacobian_matches_central_differences[arclength]
+    np.testing.assert_allclose(jax.jit(jax.jacrev(f))(x0), jacfwd(x0), rtol=1e-10, atol=1e-14)
 
 
 def test_implicit_gradient_equals_unrolled():
@@ -79,8 +89,8 @@ def test_implicit_gradient_equals_ift_formula():
         dd = dataclasses.replace(d, deformation=w0s)
         return swgjax.arc_length(dd, g.rm, p1, 24) - g.rm * phi
 
-    da_dw, da_dphi = jax.grad(residual, argnums=(0, 1))(1.0, phi1)
-    grad = jax.grad(lambda w: swgjax.backlash(dataclasses.replace(d, deformation=w), jnp.asarray([phi]), options=swgjax.Options("arclength:tip")).phi1[0])(1.0)
+    da_dw, da_dphi = jax.jit(jax.grad(residual, argnums=(0, 1)))(1.0, phi1)
+    grad = jax.jit(jax.grad(lambda w: swgjax.backlash(dataclasses.replace(d, deformation=w), jnp.asarray([phi]), options=swgjax.Options("arclength:tip")).phi1[0]))(1.0)
     assert float(grad) == pytest.approx(float(-da_dw / da_dphi), rel=1e-10)
 
 
@@ -97,21 +107,24 @@ def test_gradients_finite_at_special_angles(method):
         res = swgjax.backlash(design, phi, options=swgjax.Options(method))
         return jnp.sum(jnp.where(res.engaged_plus, res.j_plus, 0.0) + jnp.where(res.engaged_minus, res.j_minus, 0.0))
 
-    g_design, g_phi = jax.grad(total, argnums=(0, 1))(d, special)
+    # one compiled program per gradient (an eager grad compiles the linearized and the
+    # transposed pipeline separately)
+    g_design, g_phi = jax.jit(jax.grad(total, argnums=(0, 1)))(d, special)
     for leaf in jax.tree_util.tree_leaves(g_design):
         assert np.isfinite(float(leaf))
     assert np.all(np.isfinite(g_phi))
     # per-tooth gradient w.r.t. φ itself at φ = 0 (where |φ| and sign(φ) appear)
-    dj = jax.grad(lambda p: swgjax.backlash(d, jnp.asarray(p)[None], options=swgjax.Options(method)).j_plus[0])(0.0)
+    dj = jax.jit(jax.grad(lambda p: swgjax.backlash(d, jnp.asarray(p)[None], options=swgjax.Options(method)).j_plus[0]))(0.0)
     assert np.isfinite(float(dj)) and abs(float(dj)) > 0
 
 
 def test_jvp_matches_central_difference_in_phi():
     """The tooth-angle derivative, including φ = 0 and φ = ±β."""
     d = swgjax.seed_design()
+    f = jax.jit(lambda x: swgjax.backlash(d, jnp.asarray(x)[None], options=swgjax.Options("arclength")).j_minus[0])
+    grad = jax.jit(jax.grad(f))
     for p in [0.0, d.roller_angle, -d.roller_angle, 0.3]:
-        f = lambda x: swgjax.backlash(d, jnp.asarray(x)[None], options=swgjax.Options("arclength")).j_minus[0]  # noqa: E731
-        g = float(jax.grad(f)(p))
+        g = float(grad(p))
         h = 1e-6
         fd = float((f(p + h) - f(p - h)) / (2 * h))
         assert g == pytest.approx(fd, rel=1e-6, abs=1e-9)

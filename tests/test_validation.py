@@ -122,7 +122,7 @@ def test_non_engaged_teeth_are_nan_and_do_not_poison_gradients():
         res = swgjax.backlash(dataclasses.replace(SEED, deformation=w))
         return jnp.sum(jnp.where(res.engaged_plus, res.j_plus, 0.0))
 
-    assert np.isfinite(float(jax.grad(masked_total)(1.0)))
+    assert np.isfinite(float(jax.jit(jax.grad(masked_total))(1.0)))  # one compile (eager grad: two)
     unmasked = swgjax.backlash(SEED, options=swgjax.Options(masked=False))
     assert np.all(np.isfinite(np.asarray(unmasked.j_plus)))
     np.testing.assert_array_equal(np.asarray(unmasked.j_plus)[~out], np.asarray(r.j_plus)[~out])
