@@ -54,12 +54,14 @@ def test_jacobian_matches_central_differences(method):
         assert err <= 1e-6 * scale, (name, err, scale)
 
 
+@pytest.mark.slow
 def test_reverse_mode_equals_forward_mode():
     f, x0 = _distribution("arclength")
     _, jacfwd, _ = _compiled("arclength")  # the same program as test_jacobian_matches_central_differences[arclength]
     np.testing.assert_allclose(jax.jit(jax.jacrev(f))(x0), jacfwd(x0), rtol=1e-10, atol=1e-14)
 
 
+@pytest.mark.slow
 def test_implicit_gradient_equals_unrolled():
     """Reverse mode through custom_root (IFT) equals reverse mode through the Newton steps."""
     names = ["deformation", "roller_angle", "module", "rim_thickness"]
@@ -94,7 +96,10 @@ def test_implicit_gradient_equals_ift_formula():
     assert float(grad) == pytest.approx(float(-da_dw / da_dphi), rel=1e-10)
 
 
-@pytest.mark.parametrize("method", list(swgjax.PRESETS) + ["arclength:softmin"])
+@pytest.mark.parametrize(
+    "method",
+    [pytest.param(m, marks=pytest.mark.slow) if m in ("shen", "arclength", "arclength:softmin") else m for m in list(swgjax.PRESETS) + ["arclength:softmin"]],
+)
 def test_gradients_finite_at_special_angles(method):
     d = swgjax.seed_design()
     r = swgjax.backlash(d, options=swgjax.Options(method))
@@ -130,7 +135,7 @@ def test_jvp_matches_central_difference_in_phi():
         assert g == pytest.approx(fd, rel=1e-6, abs=1e-9)
 
 
-@pytest.mark.parametrize("design_name", ["cosine", "m05_shifted_25deg"])
+@pytest.mark.parametrize("design_name", ["cosine", pytest.param("m05_shifted_25deg", marks=pytest.mark.slow)])
 def test_jit_and_vmap_equal_eager(design_name):
     d = swgjax.Design(**DESIGNS[design_name])
     eager = swgjax.backlash(d, options=swgjax.Options("arclength"))

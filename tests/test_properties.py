@@ -5,6 +5,7 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -48,6 +49,7 @@ def _total(design, method):
 _value_and_grad = jax.jit(jax.value_and_grad(_total, has_aux=True), static_argnums=1)
 
 
+@pytest.mark.slow  # one compile of the value and gradient per static configuration drawn
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(design=designs(), method=st.sampled_from(["arclength", "ivanov:softmin"]))
 def test_values_and_gradients_are_finite(design, method):

@@ -113,6 +113,7 @@ def test_options_are_hashable_and_reuse_the_compiled_program():
     assert a == b and hash(a) == hash(b) and (a.positioning, a.metric) == ("linear", "min")
 
 
+@pytest.mark.slow
 def test_non_engaged_teeth_are_nan_and_do_not_poison_gradients():
     r = swgjax.backlash(SEED)
     out = ~np.asarray(r.engaged)
