@@ -16,9 +16,9 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/swgjax compare
 
-## test: set up and run the whole test suite
+## test: set up and run the whole test suite (2 workers, one test file per worker at a time)
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadfile
 
 ## bench: run the benchmarks (not part of the tests)
 bench: $(STAMP)
