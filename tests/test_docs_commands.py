@@ -65,7 +65,7 @@ def test_every_shell_line_is_classified():
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
-    """A fresh folder with examples/ as in the repository, and one compile cache for all."""
+    """A fresh folder with examples/ as in the repository."""
     path = tmp_path_factory.mktemp("docs")
     shutil.copytree(ROOT / "examples", path / "examples")
     return path
@@ -75,7 +75,9 @@ def workdir(tmp_path_factory):
 @pytest.mark.parametrize("doc,line", SWGJAX, ids=[f"{d}: {c[:60]}" for d, c in SWGJAX])
 def test_documented_command_runs(doc, line, workdir):
     args = shlex.split(line)[1:]
-    env = dict(os.environ, SWGJAX_CACHE_DIR=str(workdir / ".cache"), MPLBACKEND="Agg")
+    # the test run's compilation cache (tests/conftest.py), shared with the other tests
+    cache = os.environ.get("SWGJAX_TEST_JAX_CACHE", str(workdir / ".cache"))
+    env = dict(os.environ, SWGJAX_CACHE_DIR=cache, MPLBACKEND="Agg")
     out = subprocess.run(
         [sys.executable, "-m", "swgjax", *args], cwd=workdir, env=env, capture_output=True, text=True, timeout=1200
     )

@@ -113,6 +113,7 @@ def test_options_are_hashable_and_reuse_the_compiled_program():
     assert a == b and hash(a) == hash(b) and (a.positioning, a.metric) == ("linear", "min")
 
 
+@pytest.mark.slow
 def test_non_engaged_teeth_are_nan_and_do_not_poison_gradients():
     r = swgjax.backlash(SEED)
     out = ~np.asarray(r.engaged)
@@ -122,7 +123,7 @@ def test_non_engaged_teeth_are_nan_and_do_not_poison_gradients():
         res = swgjax.backlash(dataclasses.replace(SEED, deformation=w))
         return jnp.sum(jnp.where(res.engaged_plus, res.j_plus, 0.0))
 
-    assert np.isfinite(float(jax.grad(masked_total)(1.0)))
+    assert np.isfinite(float(jax.jit(jax.grad(masked_total))(1.0)))  # one compile (eager grad: two)
     unmasked = swgjax.backlash(SEED, options=swgjax.Options(masked=False))
     assert np.all(np.isfinite(np.asarray(unmasked.j_plus)))
     np.testing.assert_array_equal(np.asarray(unmasked.j_plus)[~out], np.asarray(r.j_plus)[~out])
