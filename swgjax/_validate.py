@@ -53,7 +53,10 @@ def static_errors(design) -> list[str]:
 
 
 def conditions(design, xp=np) -> list[Condition]:
-    """All real-valued validity conditions of ``design``, in the order they are reported."""
+    """All real-valued validity conditions of ``design``, in the order they are reported.
+
+    Long on purpose: it is the list of the rules, one entry each, read top to bottom.
+    """
     g = geometry(design, xp)
     alpha = design.pressure_angle
     w0s = design.deformation

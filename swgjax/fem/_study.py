@@ -218,6 +218,8 @@ CLAIMS = ("arclength_closest", "original_deviate_beyond_split", "v_exceeds_fem")
 def verdicts(study: Study) -> list[Verdict]:
     """The seed's three claims (:data:`CLAIMS`), each held or not with the numbers behind it.
 
+    Long on purpose: three independent claims, each a few lines of statistics.
+
     ``data`` per claim:
 
     - ``arclength_closest``: ``closest`` (method with the smallest RMS |Δj| against the
