@@ -45,7 +45,6 @@ from ._report import study_payload as study_payload
 from ._solve import ConvergenceError as ConvergenceError
 from ._solve import Material as Material
 from ._solve import Solution as Solution
-from ._solve import constraints as constraints
 from ._solve import solve_linear as solve_linear
 from ._solve import solve_nonlinear as solve_nonlinear
 

@@ -4,8 +4,11 @@ CPS8 elements (8-node plane-stress serendipity quads, same node order as here), 
 thickness, the material, node sets of every boundary and the §7 boundary conditions:
 
 - ``INNER``: a cylindrical ``*TRANSFORM`` (axis = z through the origin) makes local dof 1
-  radial, and ``*BOUNDARY`` sets it to w(Θ) node by node; local dof 2 (tangential) is
-  free, except on the two inner corner nodes where symmetry fixes it;
+  radial, and ``*BOUNDARY`` sets it to s·w(Θ) node by node on the prescribed nodes of the
+  support (every inner node for ``surface``; the roller patches for ``rollers``, with the
+  scale s of a swgjax solve, :attr:`Solution.scale`, since the deck cannot state the
+  condition on u·e_r at (r_m, 0) that fixes it); local dof 2 (tangential) is free,
+  except on the two inner corner nodes where symmetry fixes it;
 - ``SYMX`` (x = 0, off the inner surface): dof 1 = 0; ``SYMY`` (y = 0): dof 2 = 0;
 - ``TIPS``, ``AXISRM`` (tooth-axis nodes on r_m) and ``NEUTRAL`` for post-processing.
 
@@ -17,7 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._solve import Material, constraints
+from ._solve import Material
+from ._system import check_support, fe_system, supports
 
 
 def _id_lines(ids, per_line=16):
@@ -25,10 +29,13 @@ def _id_lines(ids, per_line=16):
     return [", ".join(str(int(i)) for i in ids[k : k + per_line]) for k in range(0, len(ids), per_line)]
 
 
-def inp_text(mesh, design, material: Material = Material(), *, nlgeom: bool = False) -> str:
+def inp_text(
+    mesh, design, material: Material = Material(), *, nlgeom: bool = False, support: str = "surface", scale: float = 1.0
+) -> str:
     """The deck as a string (see module docstring)."""
     material.validate()
-    con = constraints(mesh, design)
+    system = fe_system(mesh, check_support(design, support))
+    mask, g = (np.asarray(a) for a in supports(design, mesh.nodes, system))
     inner = np.asarray(mesh.inner)
     on_inner = np.zeros(len(mesh.nodes), bool)
     on_inner[inner] = True
@@ -58,22 +65,25 @@ def inp_text(mesh, design, material: Material = Material(), *, nlgeom: bool = Fa
         "*STATIC",
         "*BOUNDARY",
     ]
-    # Prescribed local dofs of the inner nodes (radial w, and e_θ on the corners) from the
-    # same constraint set as the solver; the sign of the tangential axis does not matter
-    # for a zero value.
-    for dof, value in zip(con.fixed, con.values):
+    # Prescribed local dofs of the inner nodes (radial s·w, and e_θ on the corners) from
+    # the same support as the solver; the sign of the tangential axis does not matter for
+    # a zero value.
+    for node, prescribed, value in zip(inner, mask, g):
+        if prescribed:
+            lines.append(f"{node + 1}, 1, 1, {scale * value:.12e}")
+    for dof in system.symmetry:
         node, comp = divmod(int(dof), 2)
         if on_inner[node]:
-            lines.append(f"{node + 1}, {comp + 1}, {comp + 1}, {value:.12e}")
+            lines.append(f"{node + 1}, {comp + 1}, {comp + 1}, 0.0")
     lines += ["SYMX, 1, 1, 0.0", "SYMY, 2, 2, 0.0"]
     lines += ["*NODE PRINT, NSET=NALL", "U", "*EL PRINT, ELSET=RIM", "S", "*END STEP", ""]
     return "\n".join(lines)
 
 
-def write_inp(path, mesh, design, material: Material = Material(), *, nlgeom: bool = False) -> None:
-    """Write :func:`inp_text` to ``path``."""
+def write_inp(path, mesh, design, material: Material = Material(), **options) -> None:
+    """Write :func:`inp_text` (``options``: nlgeom, support, scale) to ``path``."""
     with open(path, "w") as f:
-        f.write(inp_text(mesh, design, material, nlgeom=nlgeom))
+        f.write(inp_text(mesh, design, material, **options))
 
 
 def read_ccx_displacements(path, mesh) -> np.ndarray:

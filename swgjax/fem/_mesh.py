@@ -18,6 +18,11 @@ Blocks, all meshed with 8-node serendipity quadrilaterals on a polar grid:
   There is no root fillet.
 
 The half teeth on the symmetry lines are tooth 0 (side + only) and tooth z_f/4 (side −).
+
+Every node has a *recipe*: r = a_in·r_in + a_f·r_f1 + a_a·r_a1 and
+Θ = c_0 + c_root·δ_1(r_f1) + c_flank·δ_1(r), with constant coefficients. The topology is
+fixed by the static data (tooth counts, resolution); :func:`node_coordinates` maps a
+(possibly traced) design to the node coordinates, so the mesh moves smoothly with it.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import jax.numpy as jnp
 import numpy as np
 
 from .._geometry import geometry
@@ -64,6 +70,7 @@ class Mesh(NamedTuple):
     axis: np.ndarray  # (T,) positions in ``neutral`` of the tooth-axis nodes at r_m
     tip: np.ndarray  # (T, 2) tip-corner node ids [side −, side +]; −1 if not modelled
     flank: np.ndarray  # (T, 2, height, 3) flank edges [side −, side +], root → tip; −1 if absent
+    recipe: np.ndarray  # (N, 6) [a_in, a_f, a_a, c_0, c_root, c_flank] of node_coordinates
     resolution: Resolution
     teeth: bool  # False for the plain ring (rim only)
 
@@ -79,27 +86,42 @@ class Mesh(NamedTuple):
         }
 
 
-def _polar(r, a):
-    return np.stack([r * np.sin(a), r * np.cos(a)], axis=-1)
+def node_coordinates(design, recipe, xp=jnp):
+    """Node coordinates (N, 2) in S_w, mm, of ``recipe`` (N, 6) for ``design`` (may be traced)."""
+    g = geometry(design, xp)
+    recipe = np.asarray(recipe)
+    r = recipe[:, 0] * g.rin + recipe[:, 1] * g.rf1 + recipe[:, 2] * g.ra1
+    flank = recipe[:, 5] != 0  # δ_1 only where it is used (rim nodes may lie below r_b1)
+    d_flank = fs_half_angle(g, design.pressure_angle, xp.where(flank, r, g.ra1), xp)
+    a = recipe[:, 3] + recipe[:, 4] * fs_half_angle(g, design.pressure_angle, g.rf1, xp) + recipe[:, 5] * d_flank
+    return xp.stack([r * xp.sin(a), r * xp.cos(a)], axis=-1)
 
 
 class _NodeTable:
-    """Merges coincident points (to 1e-9 mm) into unique node ids."""
+    """Merges coincident points (to 1e-9 mm) into unique node ids, keeping their recipes."""
 
-    def __init__(self):
+    def __init__(self, design):
+        self.design = design
         self.ids: dict[tuple[int, int], int] = {}
-        self.points: list[np.ndarray] = []
+        self.recipes: list[np.ndarray] = []
 
-    def add(self, pts: np.ndarray) -> np.ndarray:
-        flat = pts.reshape(-1, 2)
+    def add(self, recipe: np.ndarray) -> np.ndarray:
+        flat = recipe.reshape(-1, 6)
+        pts = node_coordinates(self.design, flat, np)
         out = np.empty(len(flat), int)
-        for i, p in enumerate(flat):
+        for i, p in enumerate(pts):
             key = (round(p[0] * 1e9), round(p[1] * 1e9))
             if key not in self.ids:
-                self.ids[key] = len(self.points)
-                self.points.append(p)
+                self.ids[key] = len(self.recipes)
+                self.recipes.append(flat[i])
             out[i] = self.ids[key]
-        return out.reshape(pts.shape[:-1])
+        return out.reshape(recipe.shape[:-1])
+
+
+def _recipe(a_in=0.0, a_f=0.0, a_a=0.0, c0=0.0, c_root=0.0, c_flank=0.0) -> np.ndarray:
+    """Recipes (..., 6) broadcast from their coefficients."""
+    parts = np.broadcast_arrays(*(np.asarray(v, float) for v in (a_in, a_f, a_a, c0, c_root, c_flank)))
+    return np.stack(parts, axis=-1)
 
 
 def _block_elements(ids: np.ndarray) -> np.ndarray:
@@ -147,26 +169,28 @@ def _check_tooth(delta, g, pitch) -> float:
     return d_root
 
 
-def _angular_stations(phi, d_root, f_tooth, f_space) -> np.ndarray:
-    """Angles of the rim's node columns, 0 … π/2 (corners and midsides): per pitch the
-    half tooth after φ_k, the tooth space at the root, the half tooth before φ_{k+1}."""
-    angles = [np.zeros(1)]
+def _angular_stations(phi, f_tooth, f_space) -> tuple[np.ndarray, np.ndarray]:
+    """(c_0, c_root) of the rim's node columns, Θ = 0 … π/2 (corners and midsides): per
+    pitch the half tooth after φ_k, the tooth space at the root, the half tooth before
+    φ_{k+1}; the root half-angle δ_1(r_f1) enters with the factor c_root."""
+    c0, c_root = [np.zeros(1)], [np.zeros(1)]
+    pitch = phi[1] - phi[0]
     for k in range(len(phi) - 1):
-        lo, hi = phi[k] + d_root, phi[k + 1] - d_root
-        angles += [phi[k] + d_root * f_tooth[1:], lo + (hi - lo) * f_space[1:], phi[k + 1] - d_root * f_tooth[::-1][1:]]
-    angles = np.concatenate(angles)
-    angles[-1] = math.pi / 2
-    return angles
+        c0 += [np.full(len(f_tooth) - 1, phi[k]), phi[k] + pitch * f_space[1:], np.full(len(f_tooth) - 1, phi[k + 1])]
+        c_root += [f_tooth[1:], 1 - 2 * f_space[1:], -f_tooth[::-1][1:]]
+    c0, c_root = np.concatenate(c0), np.concatenate(c_root)
+    c0[-1] = math.pi / 2
+    return c0, c_root
 
 
-def _rim_block(table: _NodeTable, g, angles, rim: int) -> tuple[np.ndarray, np.ndarray]:
+def _rim_block(table: _NodeTable, c0, c_root, rim: int) -> tuple[np.ndarray, np.ndarray]:
     """Node ids (angle, radius) of the rim r_in … r_f1 and its elements."""
-    radii = np.linspace(g.rin, g.rf1, 2 * rim + 1)
-    rim_ids = table.add(_polar(radii[None, :], angles[:, None]))
+    t = np.linspace(0.0, 1.0, 2 * rim + 1)[None, :]
+    rim_ids = table.add(_recipe(a_in=1 - t, a_f=t, c0=c0[:, None], c_root=c_root[:, None]))
     return rim_ids, _block_elements(rim_ids)
 
 
-def _tooth_blocks(table: _NodeTable, g, delta, phi, f_tooth, height: int):
+def _tooth_blocks(table: _NodeTable, phi, f_tooth, height: int):
     """Elements, tooth index per element, tip-corner and flank-edge node ids of the half teeth.
 
     The root row of each block is on r_f1, so it shares the rim's nodes.
@@ -175,15 +199,13 @@ def _tooth_blocks(table: _NodeTable, g, delta, phi, f_tooth, height: int):
     tip = np.full((n_teeth, 2), -1)
     flank = np.full((n_teeth, 2, height, 3), -1)
     elements, tooth_of = [], []
-    r_tooth = np.linspace(g.rf1, g.ra1, 2 * height + 1)
-    d = delta(r_tooth)
+    t = np.linspace(0.0, 1.0, 2 * height + 1)[None, :]
     for k in range(n_teeth):
         for col, side in ((0, -1.0), (1, 1.0)):
             if (k == 0 and side < 0) or (k == n_teeth - 1 and side > 0):
                 continue
             frac = f_tooth if side > 0 else f_tooth[::-1]  # ξ runs toward increasing angle
-            a = phi[k] + side * frac[:, None] * d[None, :]
-            ids = table.add(_polar(r_tooth[None, :], a))  # root row = the rim's nodes
+            ids = table.add(_recipe(a_f=1 - t, a_a=t, c0=phi[k], c_flank=side * frac[:, None]))
             block = _block_elements(ids)
             elements.append(block)
             tooth_of.append(np.full(len(block), k))
@@ -195,11 +217,11 @@ def _tooth_blocks(table: _NodeTable, g, delta, phi, f_tooth, height: int):
 
 def _renumbering(table: _NodeTable, elements: np.ndarray):
     """Keep only element nodes (the grids' cell centres are not CPS8 nodes): the kept
-    coordinates and the map old id → new id (−1 for a dropped node)."""
+    recipes and the map old id → new id (−1 for a dropped node)."""
     used = np.unique(elements)
-    new = np.full(len(table.points), -1)
+    new = np.full(len(table.recipes), -1)
     new[used] = np.arange(len(used))
-    return np.array(table.points)[used], new
+    return np.array(table.recipes)[used], new
 
 
 def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: bool = True) -> Mesh:
@@ -220,21 +242,22 @@ def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: boo
     def delta(r):
         return np.asarray(fs_half_angle(g, alpha, np.asarray(r, float), xp=np))
 
-    d_root = _check_tooth(delta, g, pitch)
+    _check_tooth(delta, g, pitch)
     f_tooth = np.linspace(0.0, 1.0, 2 * res.tooth + 1)
-    angles = _angular_stations(phi, d_root, f_tooth, np.linspace(0.0, 1.0, 2 * res.space + 1))
-    table = _NodeTable()
-    rim_ids, rim_elements = _rim_block(table, g, angles, res.rim)
+    c0, c_root = _angular_stations(phi, f_tooth, np.linspace(0.0, 1.0, 2 * res.space + 1))
+    table = _NodeTable(design)
+    rim_ids, rim_elements = _rim_block(table, c0, c_root, res.rim)
     elements, tooth_of = [rim_elements], [np.full(len(rim_elements), -1)]
     tip = np.full((len(phi), 2), -1)
     flank = np.full((len(phi), 2, res.height, 3), -1)
     if teeth:
-        blocks, owners, tip, flank = _tooth_blocks(table, g, delta, phi, f_tooth, res.height)
+        blocks, owners, tip, flank = _tooth_blocks(table, phi, f_tooth, res.height)
         elements += blocks
         tooth_of += owners
 
     elements = np.concatenate(elements)
-    nodes, new = _renumbering(table, elements)
+    recipe, new = _renumbering(table, elements)
+    nodes = node_coordinates(design, recipe, np)
     tooth_of = np.concatenate(tooth_of)
     elements = new[elements]
     check_jacobians(nodes, elements, tooth_of)
@@ -251,10 +274,11 @@ def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: boo
         sym_y=np.flatnonzero(np.abs(nodes[:, 1]) < 1e-9),
         phi=phi,
         neutral=renumber(rim_ids[:, res.rim]),
-        axis=np.searchsorted(angles, phi - 1e-12),
+        axis=np.searchsorted(c0 + c_root * float(delta(g.rf1)), phi - 1e-12),
         tip=renumber(tip),
         flank=renumber(flank),
         resolution=res,
+        recipe=recipe,
         teeth=teeth,
     )
 

@@ -1,20 +1,14 @@
-"""Boundary conditions (formulation §7) and the linear and nonlinear solves.
+"""The linear and nonlinear solves of the FE system (formulation §7).
 
-Boundary conditions, in the frame S_w (Θ from +y toward +x):
+The unknowns, supports and residual are those of :mod:`swgjax.fem._system`. Newton on
+F(z) = 0 with the sparse tangent ∂F/∂z factorized by SuperLU (``scipy.sparse.linalg``);
+the linear solve is one such step of the small-strain system.
 
-- inner surface r = r_in: u·e_r(Θ) = w(Θ) from ``swgjax.displacement(design, Θ).w``, the
-  tangential component u·e_θ free, with e_r = (sin Θ, cos Θ), e_θ = (cos Θ, −sin Θ);
-- Θ = 0 (x = 0): u_x = 0; Θ = π/2 (y = 0): u_y = 0.
-
-The radial condition is imposed by a local rotation: the dofs of every inner-surface node
-are (u·e_r, u·e_θ), u = T q with T orthogonal and block diagonal, and the prescribed local
-dofs are eliminated (K_q = Tᵀ K T, only free rows are solved). On the two inner corner
-nodes u·e_θ = ∓u_x or u_y, so symmetry fixes that local dof.
-
-Nonlinear convergence: the relative residual is ‖R_free‖ / F_scale with
-F_scale = ‖(f_e)_e‖, the Euclidean norm of all element internal-force vectors stacked
-(before assembly) at the current iterate. Unlike the reactions alone it does not cancel,
-so round-off sits near 1e-15 of it and the target 1e-10 is meaningful.
+Nonlinear convergence: the relative residual is ‖F_free‖ / F_scale over the force rows,
+with F_scale = ‖(f_e)_e‖, the Euclidean norm of all element internal-force vectors
+stacked (before assembly) at the current iterate. Unlike the reactions alone it does not
+cancel, so round-off sits near 1e-15 of it and the target 1e-10 is meaningful. The
+prescribed rows and the support equation are linear, exact after the first step.
 """
 
 from __future__ import annotations
@@ -22,13 +16,13 @@ from __future__ import annotations
 import time
 from typing import Callable, NamedTuple
 
+import jax.numpy as jnp
 import numpy as np
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .._wave_generator import displacement
 from .._units import integer, number
-from ._assembly import assemble, assembler, element_state
+from ._mesh import node_coordinates
+from ._system import State, check_support, fe_system, free_rows, state, tangent, to_global
 
 
 class Material(NamedTuple):
@@ -60,6 +54,9 @@ class Solution(NamedTuple):
     nonlinear: bool
     history: tuple  # tuple[Step, ...]; the linear solve has one entry
     timings: dict  # seconds: "assembly", "solve", "total"
+    support: str  # "rollers" or "surface"
+    scale: float  # s: the prescribed inner-surface values are s·w(Θ) (1 for surface)
+    z: np.ndarray  # (2N + 1,) converged unknowns (local dofs q, then s)
 
 
 class ConvergenceError(RuntimeError):
@@ -78,75 +75,21 @@ def format_history(history) -> str:
     )
 
 
-class Constraints(NamedTuple):
-    """Local-frame transform and prescribed local dofs."""
-
-    T: sp.csr_matrix  # (2N, 2N) u = T q
-    fixed: np.ndarray  # prescribed local dof indices
-    values: np.ndarray  # their values at full load, mm
-    free: np.ndarray  # the other local dofs
-
-
-def constraints(mesh, design) -> Constraints:
-    """The §7 boundary conditions of ``mesh`` for ``design``'s wave generator."""
-    n = len(mesh.nodes)
-    inner = np.asarray(mesh.inner)
-    theta = np.arctan2(mesh.nodes[inner, 0], mesh.nodes[inner, 1])
-    c, s = np.cos(theta), np.sin(theta)
-    # Columns (e_r, e_θ) for the inner nodes; identity elsewhere.
-    rows = np.concatenate([2 * inner, 2 * inner, 2 * inner + 1, 2 * inner + 1])
-    cols = np.concatenate([2 * inner, 2 * inner + 1, 2 * inner, 2 * inner + 1])
-    vals = np.concatenate([s, c, c, -s])
-    other = np.setdiff1d(np.arange(2 * n), np.concatenate([2 * inner, 2 * inner + 1]))
-    T = sp.csr_matrix(
-        (np.concatenate([vals, np.ones(len(other))]), (np.concatenate([rows, other]), np.concatenate([cols, other]))),
-        shape=(2 * n, 2 * n),
-    )
-    w = np.asarray(displacement(design, theta, xp=np).w, float)
-    on_inner = np.zeros(n, bool)
-    on_inner[inner] = True
-    sym_x, sym_y = np.asarray(mesh.sym_x), np.asarray(mesh.sym_y)
-    # Symmetry: u_x (local 0) off the inner surface; u·e_θ (local 1) on it.
-    fixed = np.concatenate([2 * inner, 2 * sym_x + on_inner[sym_x], 2 * sym_y + 1])
-    values = np.concatenate([w, np.zeros(len(sym_x) + len(sym_y))])
-    fixed, first = np.unique(fixed, return_index=True)
-    return Constraints(T, fixed, values[first], np.setdiff1d(np.arange(2 * n), fixed))
-
-
 def _report(progress, message):
     if progress is not None:
         progress(message)
 
 
-def _local_system(asm, con, u, material, nonlinear):
-    fe, ke = element_state(asm, u, material, nonlinear)
-    f, K = assemble(asm, fe, ke)
-    Kq = (con.T.T @ K @ con.T).tocsr()
-    return con.T.T @ f, Kq, float(np.linalg.norm(fe))
+def _displacements(system, design, z):
+    return np.asarray(to_global(jnp.asarray(z[:-1]), node_coordinates(design, system.recipe, np), system))
 
 
-def solve_linear(mesh, design, material: Material = Material(), *, progress: Callable | None = None) -> Solution:
-    """Small-strain solve: K_ff q_f = −K_fc q_c. ``progress(str)`` receives status lines."""
-    material.validate()
-    t0 = time.perf_counter()
-    asm = assembler(mesh)
-    con = constraints(mesh, design)
-    n = len(mesh.nodes)
-    _report(progress, f"linear: assembling {len(mesh.elements)} elements, {2 * n} dofs")
-    _, Kq, _ = _local_system(asm, con, np.zeros((n, 2)), material, False)
-    t1 = time.perf_counter()
-    _report(progress, f"linear: assembly {t1 - t0:.2f} s; solving")
-    q = np.zeros(2 * n)
-    q[con.fixed] = con.values
-    Kff = Kq[con.free][:, con.free]
-    q[con.free] = spla.spsolve(Kff.tocsc(), -(Kq[con.free][:, con.fixed] @ con.values))
-    u = (con.T @ q).reshape(n, 2)
-    t2 = time.perf_counter()
-    fe, _ = element_state(asm, u, material, False)
-    r, scale = (con.T.T @ assemble(asm, fe, np.zeros((len(fe), 16, 16)))[0])[con.free], float(np.linalg.norm(fe))
-    history = (Step(1.0, 0, float(np.linalg.norm(r)) / scale, scale),)
-    _report(progress, f"linear: solve {t2 - t1:.2f} s, relative residual {history[0].residual:.2e}")
-    return Solution(u, False, history, {"assembly": t1 - t0, "solve": t2 - t1, "total": t2 - t0})
+def solve_linear(
+    mesh, design, material: Material = Material(), *, support: str | None = None, progress: Callable | None = None
+) -> Solution:
+    """Small-strain solve with ``support`` (default: rollers for roller generators,
+    surface for the cam). ``progress(str)`` receives status lines."""
+    return _solve(mesh, design, material, support, False, 1, 1e-10, 1, progress)
 
 
 def solve_nonlinear(
@@ -154,6 +97,7 @@ def solve_nonlinear(
     design,
     material: Material = Material(),
     *,
+    support: str | None = None,
     steps: int = 2,
     tol: float = 1e-10,
     max_iterations: int = 20,
@@ -161,37 +105,40 @@ def solve_nonlinear(
 ) -> Solution:
     """Total-Lagrangian St Venant–Kirchhoff solve by Newton with ``steps`` load steps.
 
-    Each load step raises the prescribed displacements to λ = i/steps, takes a
-    tangent predictor (the increment of the prescribed dofs times −K_fc), then Newton
-    iterations until ‖R_free‖/F_scale ≤ ``tol`` (see module docstring). Raises
-    :class:`ConvergenceError` with the full history if a step needs more than
-    ``max_iterations``.
+    Each load step raises the load factor to λ = i/steps (the prescribed values, or the
+    rollers' w0), takes a tangent predictor, then Newton iterations until
+    ‖F_free‖/F_scale ≤ ``tol`` (see module docstring). Raises :class:`ConvergenceError`
+    with the full history if a step needs more than ``max_iterations``.
     """
-    material.validate()
     integer("steps", steps)
     number("tol", tol, low=0.0, low_open=True)
+    integer("max_iterations", max_iterations)
+    return _solve(mesh, design, material, support, True, steps, tol, max_iterations, progress)
+
+
+def _solve(mesh, design, material, support, nonlinear, steps, tol, max_iterations, progress) -> Solution:
+    material.validate()
+    support = check_support(design, support)
     t0 = time.perf_counter()
-    asm = assembler(mesh)
-    con = constraints(mesh, design)
-    n = len(mesh.nodes)
-    free, fixed = con.free, con.fixed
-    q = np.zeros(2 * n)
-    history = []
+    system = fe_system(mesh, support)
+    name = "nonlinear" if nonlinear else "linear"
+    _report(progress, f"{name}: {len(mesh.elements)} elements, {system.n} unknowns, {support} support")
+    z = np.zeros(system.n)
+    history: list[Step] = []
     t_asm = t_sol = 0.0
     for i in range(1, steps + 1):
         load = i / steps
         iteration = 0
         while True:
             ta = time.perf_counter()
-            rq, Kq, scale = _local_system(asm, con, (con.T @ q).reshape(n, 2), material, True)
+            st: State = state(z, design, system, material, nonlinear, load)
             tb = time.perf_counter()
             t_asm += tb - ta
-            d_fixed = load * con.values - q[fixed]
             if iteration > 0:
-                rel = float(np.linalg.norm(rq[free])) / scale
-                history.append(Step(load, iteration - 1, rel, scale))
-                _report(progress, f"nonlinear: load {load:.3f} iteration {iteration - 1}: relative residual {rel:.3e}")
-                if rel <= tol:
+                rel = float(np.linalg.norm(st.F[free_rows(st, system)])) / st.scale
+                history.append(Step(load, iteration - 1, rel, st.scale))
+                _report(progress, f"{name}: load {load:.3f} iteration {iteration - 1}: relative residual {rel:.3e}")
+                if rel <= tol or not nonlinear:
                     break
                 if iteration > max_iterations:
                     raise ConvergenceError(
@@ -199,12 +146,12 @@ def solve_nonlinear(
                         f"iterations at load {load:.3f}",
                         history,
                     )
-            Kff = Kq[free][:, free].tocsc()
-            rhs = -rq[free] - Kq[free][:, fixed] @ d_fixed
-            q[free] += spla.spsolve(Kff, rhs)
-            q[fixed] += d_fixed
-            t_sol += time.perf_counter() - tb
+            J = tangent(st, system)
+            tc = time.perf_counter()
+            t_asm += tc - tb
+            z = z - spla.splu(J).solve(st.F)
+            t_sol += time.perf_counter() - tc
             iteration += 1
-    u = (con.T @ q).reshape(n, 2)
     total = time.perf_counter() - t0
-    return Solution(u, True, tuple(history), {"assembly": t_asm, "solve": t_sol, "total": total})
+    timings = {"assembly": t_asm, "solve": t_sol, "total": total}
+    return Solution(_displacements(system, design, z), nonlinear, tuple(history), timings, support, float(z[-1]), z)
