@@ -20,6 +20,10 @@ from ._assembly import assemble as assemble
 from ._assembly import assembler as assembler
 from ._assembly import element_state as element_state
 from ._element import shape as shape
+from ._backlash import FEBacklash as FEBacklash
+from ._backlash import Options as Options
+from ._backlash import backlash as backlash
+from ._backlash import topology as topology
 from ._inp import inp_text as inp_text
 from ._inp import read_ccx_displacements as read_ccx_displacements
 from ._inp import write_inp as write_inp
@@ -27,7 +31,9 @@ from ._mesh import LEVELS as LEVELS
 from ._mesh import Mesh as Mesh
 from ._mesh import Resolution as Resolution
 from ._mesh import build_mesh as build_mesh
+from ._mesh import check_design as check_design
 from ._mesh import check_jacobians as check_jacobians
+from ._mesh import node_coordinates as node_coordinates
 from ._post import RimStress as RimStress
 from ._post import ToothResults as ToothResults
 from ._post import neutral_results as neutral_results
@@ -47,6 +53,9 @@ from ._solve import Material as Material
 from ._solve import Solution as Solution
 from ._solve import solve_linear as solve_linear
 from ._solve import solve_nonlinear as solve_nonlinear
+from ._system import PATCH_HALF_WIDTH as PATCH_HALF_WIDTH
+from ._system import SUPPORTS as SUPPORTS
+from ._system import default_support as default_support
 
 
 # The figures (matplotlib) load on first use.

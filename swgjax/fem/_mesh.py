@@ -283,6 +283,20 @@ def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: boo
     )
 
 
+def check_design(design, mesh: Mesh) -> np.ndarray:
+    """Check that ``design`` can take the topology of ``mesh`` (meshed for the same tooth
+    counts and resolution): the inputs, a meshable tooth and positive Jacobians. Returns
+    the node coordinates (N, 2), mm; raises ``ValueError`` with a one-line message."""
+    validate_inputs(design, mesh.resolution)
+    g = geometry(design, np)
+    g = type(g)(*(float(x) for x in g))
+    alpha = float(design.pressure_angle)
+    _check_tooth(lambda r: np.asarray(fs_half_angle(g, alpha, np.asarray(r, float), xp=np)), g, 2 * math.pi / design.z_flex)
+    nodes = node_coordinates(design, mesh.recipe, np)
+    check_jacobians(nodes, mesh.elements, mesh.tooth_of)
+    return nodes
+
+
 def check_jacobians(nodes, elements, tooth_of=None) -> np.ndarray:
     """det(dx/dξ) at the 3×3 Gauss points of every element, (E, 9) mm².
 

@@ -1,11 +1,20 @@
-"""Per-tooth results of a FEM solution (formulation §7) and the rim stress.
+"""Per-tooth results of a FE solution (formulation §7), in JAX, and the rim stress.
 
-Everything is measured on the deformed mesh x = X + u in S_w:
+Everything is measured on the deformed mesh x = X + u in S_w, by functions of x that are
+differentiable (the FE backlash differentiates them):
 
 - clearances by ``swgjax.clearance`` (the analytic pipeline's g_s): ``tip`` at the
-  deformed tip-corner node; ``min`` over the deformed flank, which is interpolated along
-  each flank element edge with the edge's quadratic shape functions, sampled densely and
-  with the ends of the radial window [r_a2, r_f2] located by bisection on the edge;
+  deformed tip-corner node; ``min`` and ``softmin`` over the deformed flank in the CS
+  radial band [r_a2, r_f2]. The flank is the curve τ ∈ [0, H] through its H quadratic
+  element edges (root → tip; edge k is τ ∈ [k, k + 1]). The band's ends are located on it
+  by Newton on |x(τ)| = r with one final differentiable step (the implicit-function
+  gradient of the root); the band is sampled at ``samples`` equidistant τ. ``min`` is the
+  sampled minimum refined by Newton on dg/dτ = 0 inside its bracket (gradient at the
+  fixed optimum: envelope theorem); ``softmin`` is −τ_s log Σ exp(−g/τ_s) over the
+  samples, as in the core. A flank out of the band (not engaged) collapses the window
+  onto the nearer end, so the value is finite and continuous there;
+- the overlap depth min(|x(H)| − r_a2, r_f2 − |x(0)|) of each flank (engaged iff ≥ 0);
+  for ``tip`` the depth of the tip corner alone;
 - from the tooth-axis node at r_m: w = u·e_r(φ), v = u·e_θ(φ), ρ = |x|, φ_1 = angle(x),
   θ_v = φ_1 − φ; μ = φ_1 − γ with γ the angle of the outward normal of the deformed
   neutral line, whose tangent is the mean of the unit tangents of the two quadratic r_m
@@ -17,19 +26,20 @@ x → −x at Θ = 0, y → −y at Θ = π/2.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
-from .._clearance import clearance
+from .._clearance import clearance, radius
 from .._geometry import geometry
 from ._element import batched_cauchy, compiled_von_mises, tables
 
-_clearance = jax.jit(clearance)  # one compiled program per shape, not one per operation
-
-EDGE_SAMPLES = 33  # points per flank edge for the ``min`` metric (ends included)
-_BISECTIONS = 60
+FLANK_SAMPLES = 33  # samples of the flank window for ``min`` and ``softmin``
+SOFTMIN_TAU = 1e-4  # mm, the softmin temperature (as ``swgjax.Options``)
+FE_METRICS = ("tip", "min", "softmin")
 
 
 class ToothResults(NamedTuple):
@@ -48,117 +58,190 @@ class ToothResults(NamedTuple):
     rho: np.ndarray  # |x|, mm
 
 
+class Flanks(NamedTuple):
+    """Clearances of both flanks of every tooth, (T, 2) [side −, side +], by one metric."""
+
+    j: jax.Array  # clearance, mm (finite everywhere; a clearance only where engaged)
+    overlap: jax.Array  # signed radial overlap depth, mm (engaged iff ≥ 0)
+
+
+class Neutral(NamedTuple):
+    """Neutral-layer quantities at the tooth-axis nodes on r_m, each (T,)."""
+
+    w: jax.Array  # mm
+    v: jax.Array  # mm
+    theta_v: jax.Array  # rad
+    phi1: jax.Array  # rad
+    mu: jax.Array  # rad
+    rho: jax.Array  # mm
+
+
 def _angle(p):
-    return np.arctan2(p[..., 0], p[..., 1])
+    return jnp.arctan2(p[..., 0], p[..., 1])
 
 
 def _edge(p, t):
-    """Point of the quadratic edge with nodes p (..., 3, 2) at t ∈ [−1, 1] (... broadcast)."""
-    n = np.stack([t * (t - 1) / 2, 1 - t * t, t * (t + 1) / 2], axis=-1)
-    return np.einsum("...k,...ki->...i", n, p)
+    """Point of the quadratic edge with nodes p (3, 2) at t ∈ [−1, 1]."""
+    return (t * (t - 1) / 2) * p[0] + (1 - t * t) * p[1] + (t * (t + 1) / 2) * p[2]
 
 
 def _edge_tangent(p, t):
-    dn = np.stack([t - 0.5, -2 * t, t + 0.5], axis=-1)
-    return np.einsum("...k,...ki->...i", dn, p)
+    return (t - 0.5) * p[..., 0, :] - 2 * t * p[..., 1, :] + (t + 0.5) * p[..., 2, :]
 
 
-def _mirror(p, k):
-    """Mirror of points p across the symmetry line through tooth k (0 or the last)."""
-    return p * (np.array([-1.0, 1.0]) if k == 0 else np.array([1.0, -1.0]))
+_MIRROR = (np.array([-1.0, 1.0]), np.array([1.0, -1.0]))  # across Θ = 0, across Θ = π/2
 
 
-def _flank_edges(mesh, x):
-    """Deformed flank edges (T, 2, height, 3, 2) [side −, side +], mirrors filled in."""
-    e = x[np.maximum(mesh.flank, 0)]
+def _with_mirrors(a, last):
+    """a (T, 2, ...) of [side −, side +] with the missing sides of the symmetry-line half
+    teeth (tooth 0 side −, tooth ``last`` side +) filled by the mirror images."""
+    a = a.at[0, 0].set(a[0, 1] * _MIRROR[0])
+    return a.at[last, 1].set(a[last, 0] * _MIRROR[1])
+
+
+class _Flank:
+    """One deformed flank: the curve τ ∈ [0, H] through its quadratic edges (H, 3, 2)."""
+
+    def __init__(self, edges):
+        self.edges = edges
+        self.height = edges.shape[0]
+
+    def point(self, tau):
+        k = jnp.clip(jnp.floor(jax.lax.stop_gradient(tau)), 0, self.height - 1).astype(int)
+        return _edge(self.edges[k], 2 * (tau - k) - 1)
+
+    def radius(self, tau):
+        return radius(*self.point(tau))
+
+    def at_radius(self, target, iterations: int = 8):
+        """τ ∈ [0, H] with |x(τ)| = target (clipped to the ends), differentiable."""
+        corners = radius(*jnp.concatenate([self.edges[:, 0], self.edges[-1:, 2]]).T)  # (H + 1,)
+        k = jnp.clip(jnp.sum(corners < target) - 1, 0, self.height - 1)
+        lo, hi = corners[k], corners[k + 1]
+        guess = k + jnp.clip((target - lo) / jnp.where(hi > lo, hi - lo, 1.0), 0.0, 1.0)
+
+        def step(_, tau):
+            f, df = jax.jvp(lambda t: self.radius(t) - target, (tau,), (jnp.ones_like(tau),))
+            return jnp.clip(tau - f / jnp.where(df > 0, df, 1.0), 0.0, self.height)
+
+        tau = jax.lax.stop_gradient(jax.lax.fori_loop(0, iterations, step, guess))
+        return step(0, tau)
+
+
+def _flank_clearance(design, geom, edges, phi, side, metric, samples, tau_s):
+    """(j, overlap) of one flank (edges (H, 3, 2)) of the tooth at φ."""
+    flank = _Flank(edges)
+    phi_b_side = (phi, side)
+
+    def gap(tau):
+        x, y = flank.point(tau)
+        return clearance(design, x, y, *phi_b_side)[0]
+
+    r_root, r_tip = flank.radius(0.0), flank.radius(float(flank.height))
+    overlap = jnp.minimum(r_tip - geom.ra2, geom.rf2 - r_root)
+    t_lo = flank.at_radius(geom.ra2)
+    t_hi = jnp.maximum(flank.at_radius(geom.rf2), t_lo)
+    tau = t_lo + (t_hi - t_lo) * jnp.linspace(0.0, 1.0, samples)
+    g = jax.vmap(gap)(tau)
+    if metric == "softmin":
+        return -tau_s * jax.nn.logsumexp(-g / tau_s), overlap
+    k = jnp.argmin(g)
+    lo, hi = tau[jnp.maximum(k - 1, 0)], tau[jnp.minimum(k + 1, samples - 1)]
+
+    def slope(t):
+        return jax.jvp(gap, (t,), (jnp.ones_like(t),))[1]
+
+    def step(_, t):
+        dg, curvature = jax.jvp(slope, (t,), (jnp.ones_like(t),))
+        newton = t - dg / jnp.where(curvature > 0, curvature, 1.0)
+        return jnp.clip(jnp.where(curvature > 0, newton, t), lo, hi)
+
+    t = jax.lax.stop_gradient(jax.lax.fori_loop(0, 4, step, tau[k]))
+    interior = (k > 0) & (k < samples - 1)
+    return jnp.where(interior, jnp.minimum(g[k], gap(t)), g[k]), overlap
+
+
+def flank_clearances(design, x, mesh: MeshIndex, metric: str = "min", samples: int = FLANK_SAMPLES, tau: float = SOFTMIN_TAU) -> Flanks:
+    """:class:`Flanks` of the deformed node coordinates x (N, 2), by ``metric``
+    (``tip``, ``min`` or ``softmin``; ``tau`` in mm)."""
+    geom = geometry(design)
+    phi = jnp.asarray(mesh.phi)
     last = len(mesh.phi) - 1
-    e[0, 0] = _mirror(e[0, 1], 0)
-    e[last, 1] = _mirror(e[last, 0], last)
-    return e
+    side = jnp.array([-1.0, 1.0])
+    if metric == "tip":
+        tips = _with_mirrors(x[jnp.maximum(mesh.tip, 0)], last)  # (T, 2, 2)
+        g, _ = clearance(design, tips[..., 0], tips[..., 1], phi[:, None], side)
+        r = radius(tips[..., 0], tips[..., 1])
+        return Flanks(g, jnp.minimum(r - geom.ra2, geom.rf2 - r))
+    edges = _with_mirrors(x[jnp.maximum(mesh.flank, 0)], last)  # (T, 2, H, 3, 2)
+    one = functools.partial(_flank_clearance, design, geom, metric=metric, samples=samples, tau_s=tau)
+    per_side = jax.vmap(lambda e, p: jax.vmap(lambda ee, s: one(ee, p, s))(e, side))
+    j, overlap = per_side(edges, phi)
+    return Flanks(j, overlap)
 
 
-def _window_points(edges, r_lo, r_hi):
-    """Flank points with r_lo ≤ |x| ≤ r_hi: dense edge samples plus bisected window ends.
-
-    Returns points (..., M, 2) and a mask (..., M) of those inside the window.
-    """
-    t = np.linspace(-1.0, 1.0, EDGE_SAMPLES)
-    pts = _edge(edges[..., None, :, :], t)  # (..., height, S, 2)
-    r = np.hypot(pts[..., 0], pts[..., 1])
-    extra, extra_ok = [], []
-    for target in (r_lo, r_hi):
-        s = np.sign(r - target)
-        cross = s[..., :-1] * s[..., 1:] < 0  # the window end lies between samples i, i+1
-        a = np.broadcast_to(t[:-1], cross.shape).copy()
-        b = np.broadcast_to(t[1:], cross.shape).copy()
-        e = edges[..., None, :, :]
-        ra = np.hypot(*np.moveaxis(_edge(e, a), -1, 0)) - target
-        for _ in range(_BISECTIONS):
-            m = (a + b) / 2
-            rm = np.hypot(*np.moveaxis(_edge(e, m), -1, 0)) - target
-            left = np.sign(rm) == np.sign(ra)
-            a, ra = np.where(left, m, a), np.where(left, rm, ra)
-            b = np.where(left, b, m)
-        extra.append(_edge(e, (a + b) / 2))
-        extra_ok.append(cross)
-    inside = (r >= r_lo) & (r <= r_hi)
-    pts = np.concatenate([pts] + extra, axis=-2)
-    ok = np.concatenate([inside] + extra_ok, axis=-1)
-    shape = pts.shape[:-3]
-    return pts.reshape(*shape, -1, 2), ok.reshape(*shape, -1)
-
-
-def neutral_results(mesh, u):
-    """(w, v, θ_v, φ_1, μ, ρ) at the tooth-axis nodes on r_m, each (T,)."""
-    x = mesh.nodes + u
-    line = np.asarray(mesh.neutral)
+def neutral(mesh: MeshIndex, X, u) -> Neutral:
+    """:class:`Neutral` of the node coordinates X and displacements u (N, 2)."""
+    x = X + u
+    line = mesh.neutral
     ids = line[mesh.axis]
-    phi = mesh.phi
-    er = np.stack([np.sin(phi), np.cos(phi)], -1)
-    et = np.stack([np.cos(phi), -np.sin(phi)], -1)
-    w = np.sum(u[ids] * er, -1)
-    v = np.sum(u[ids] * et, -1)
+    phi = jnp.asarray(mesh.phi)
+    er = jnp.stack([jnp.sin(phi), jnp.cos(phi)], -1)
+    et = jnp.stack([jnp.cos(phi), -jnp.sin(phi)], -1)
+    w = jnp.sum(u[ids] * er, -1)
+    v = jnp.sum(u[ids] * et, -1)
     p = x[ids]
     phi1 = _angle(p)
     sides = []
     for t_end, offset in ((1.0, -2), (-1.0, 0)):  # edge ending / starting at the node
-        start = mesh.axis + offset
-        idx = np.clip(start[:, None] + np.arange(3), 0, len(line) - 1)
-        d = _edge_tangent(x[line[idx]], np.full(len(phi), t_end))
-        sides.append(d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300))
+        idx = jnp.clip(mesh.axis[:, None] + offset + jnp.arange(3), 0, len(line) - 1)
+        d = _edge_tangent(x[line[idx]], t_end)
+        sides.append(d / radius(d[:, 0], d[:, 1])[:, None])
     # On a symmetry line the missing edge is the mirror of the present one, (t_x, −t_y)
     # at Θ = 0 and (−t_x, t_y) at Θ = π/2 (mirrored and reversed).
-    sides[0][0] = sides[1][0] * np.array([1.0, -1.0])
-    sides[1][-1] = sides[0][-1] * np.array([-1.0, 1.0])
-    tangent = sides[0] + sides[1]
-    normal = np.stack([-tangent[:, 1], tangent[:, 0]], -1)  # e_θ → e_r rotation
-    mu = phi1 - _angle(normal)
-    return w, v, phi1 - phi, phi1, mu, np.hypot(p[:, 0], p[:, 1])
+    before = sides[0].at[0].set(sides[1][0] * jnp.array([1.0, -1.0]))
+    after = sides[1].at[-1].set(sides[0][-1] * jnp.array([-1.0, 1.0]))
+    tangent = before + after
+    normal = jnp.stack([-tangent[:, 1], tangent[:, 0]], -1)  # e_θ → e_r rotation
+    return Neutral(w, v, phi1 - phi, phi1, phi1 - _angle(normal), radius(p[:, 0], p[:, 1]))
+
+
+class MeshIndex(NamedTuple):
+    """The arrays of a mesh the post-processing reads (a pytree: pass it as data)."""
+
+    phi: jax.Array  # (T,) tooth axis angles, rad
+    tip: jax.Array  # (T, 2) tip-corner node ids
+    flank: jax.Array  # (T, 2, H, 3) flank edge node ids
+    neutral: jax.Array  # node ids on r_m
+    axis: jax.Array  # (T,) positions in ``neutral`` of the tooth-axis nodes
+
+    @classmethod
+    def of(cls, mesh) -> MeshIndex:
+        return cls(*(jnp.asarray(getattr(mesh, f)) for f in cls._fields))
+
+
+@jax.jit
+def _all_results(design, X, u, index: MeshIndex):
+    x = X + u
+    return flank_clearances(design, x, index, "tip"), flank_clearances(design, x, index, "min"), neutral(index, X, u)
 
 
 def tooth_results(mesh, design, u) -> ToothResults:
-    """Per-tooth clearances and neutral-layer quantities of the displacement u (N, 2)."""
+    """Per-tooth clearances (NaN where not engaged) and neutral-layer quantities of the
+    displacement u (N, 2), as numpy arrays."""
     if not mesh.teeth:
         raise ValueError("mesh has no teeth (teeth=False): clearances are undefined")
-    g = geometry(design, np)
-    x = mesh.nodes + u
-    phi = mesh.phi
-    last = len(phi) - 1
-    tips = x[np.maximum(mesh.tip, 0)]  # (T, 2, 2)
-    tips[0, 0] = _mirror(tips[0, 1], 0)
-    tips[last, 1] = _mirror(tips[last, 0], last)
-    side = np.array([-1.0, 1.0])
-    gt, in_tip = _clearance(design, tips[..., 0], tips[..., 1], phi[:, None], side)
-    j_tip = np.where(np.asarray(in_tip), np.asarray(gt), np.nan)
-
-    pts, ok = _window_points(_flank_edges(mesh, x), float(g.ra2), float(g.rf2))  # (T, 2, M, 2)
-    gm, _ = _clearance(design, pts[..., 0], pts[..., 1], phi[:, None, None], side[None, :, None])
-    gm = np.where(ok, np.asarray(gm), np.inf)
-    j_min = np.where(ok.any(-1), gm.min(-1), np.nan)
-    w, v, theta_v, phi1, mu, rho = neutral_results(mesh, u)
+    tip, mn, neu = _all_results(design, jnp.asarray(mesh.nodes), jnp.asarray(u), MeshIndex.of(mesh))
+    j_tip = np.where(np.asarray(tip.overlap) >= 0, np.asarray(tip.j), np.nan)
+    j_min = np.where(np.asarray(mn.overlap) >= 0, np.asarray(mn.j), np.nan)
     return ToothResults(
-        phi, j_tip[:, 1], j_tip[:, 0], j_min[:, 1], j_min[:, 0], w, v, theta_v, phi1, mu, rho
+        np.asarray(mesh.phi), j_tip[:, 1], j_tip[:, 0], j_min[:, 1], j_min[:, 0], *(np.asarray(a) for a in neu)
     )
+
+
+def neutral_results(mesh, u):
+    """(w, v, θ_v, φ_1, μ, ρ) at the tooth-axis nodes on r_m, each (T,), numpy."""
+    return tuple(np.asarray(a) for a in neutral(MeshIndex.of(mesh), jnp.asarray(mesh.nodes), jnp.asarray(u)))
 
 
 class RimStress(NamedTuple):
@@ -199,7 +282,7 @@ def rim_von_mises(mesh, u, material, nonlinear: bool) -> RimStress:
     Xi = mesh.nodes[mesh.elements[inner]]
     n_inner, dn_inner = tables(_INNER_POINTS)
     vi = np.asarray(compiled_von_mises(batched_cauchy(Xi, u[mesh.elements[inner]], E, nu, nonlinear, dn_inner))).ravel()
-    ti = _angle(np.einsum("ga,eai->egi", n_inner, Xi)).ravel()
+    ti = np.asarray(_angle(np.einsum("ga,eai->egi", n_inner, Xi))).ravel()
     order = np.argsort(ti)
     vi, ti = vi[order], ti[order]
     k = int(np.argmax(vi))

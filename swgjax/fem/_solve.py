@@ -121,8 +121,18 @@ def _solve(mesh, design, material, support, nonlinear, steps, tol, max_iteration
     support = check_support(design, support)
     t0 = time.perf_counter()
     system = fe_system(mesh, support)
+    z, history, timings = newton(system, design, material, nonlinear, steps, tol, max_iterations, progress)
+    timings["total"] = time.perf_counter() - t0
+    return Solution(_displacements(system, design, z), nonlinear, history, timings, support, float(z[-1]), z)
+
+
+def newton(system, design, material, nonlinear: bool, steps: int, tol: float, max_iterations: int, progress=None):
+    """(z, history, timings) of Newton on F(z) = 0 for the :class:`System` ``system``.
+
+    One step for the linear model (exact); ``steps`` load steps for the nonlinear one.
+    """
     name = "nonlinear" if nonlinear else "linear"
-    _report(progress, f"{name}: {len(mesh.elements)} elements, {system.n} unknowns, {support} support")
+    _report(progress, f"{name}: {len(system.elements)} elements, {system.n} unknowns, {system.support} support")
     z = np.zeros(system.n)
     history: list[Step] = []
     t_asm = t_sol = 0.0
@@ -152,6 +162,4 @@ def _solve(mesh, design, material, support, nonlinear, steps, tol, max_iteration
             z = z - spla.splu(J).solve(st.F)
             t_sol += time.perf_counter() - tc
             iteration += 1
-    total = time.perf_counter() - t0
-    timings = {"assembly": t_asm, "solve": t_sol, "total": total}
-    return Solution(_displacements(system, design, z), nonlinear, tuple(history), timings, support, float(z[-1]), z)
+    return z, tuple(history), {"assembly": t_asm, "solve": t_sol}
