@@ -25,7 +25,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from ._mesh import check_jacobians, node_coordinates
-from ._solve import newton
+from ._solve import PERMUTATION, newton
 from ._system import residual, state, tangent
 
 INFO = ("residual", "iterations", "scale")
@@ -48,7 +48,7 @@ class _Factorizations:
         if key not in self.items:
             if len(self.items) >= self.size:
                 self.items.pop(next(iter(self.items)))
-            self.items[key] = spla.splu(tangent(state(z, design, system, material, nonlinear), system))
+            self.items[key] = spla.splu(tangent(state(z, design, system, material, nonlinear), system, material), permc_spec=PERMUTATION)
         return self.items[key]
 
 

@@ -110,8 +110,9 @@ def topology(z_flex: int, z_circular: int, wave_generator: str, resolution: Reso
     """(mesh, system, index) of one static configuration, meshed at the seed's real
     fields; :func:`node_coordinates` moves the nodes to any design with these counts."""
     reference = Design.unchecked(z_flex=z_flex, z_circular=z_circular, wave_generator=wave_generator)
-    mesh = build_mesh(reference, resolution)
-    return mesh, fe_system(mesh, support), MeshIndex.of(mesh)
+    with jax.ensure_compile_time_eval():  # concrete even when first asked for under a trace
+        mesh = build_mesh(reference, resolution)
+        return mesh, fe_system(mesh, support), MeshIndex.of(mesh)
 
 
 def _concrete(design) -> bool:

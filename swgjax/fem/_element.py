@@ -10,6 +10,8 @@ Jacobian by ``jax.jacfwd``. Two kinematics:
 
 - linear: ε = sym ∇u, σ = C ε, f_aI = Σ_g σ_Ij ∂N_a/∂X_j |J| w_g;
 - total-Lagrangian St Venant–Kirchhoff: F = I + ∇u, E = ½(FᵀF − I), S = C E,
+  with E evaluated as ½(H + Hᵀ + HᵀH), H = ∇u, which avoids the cancellation of
+  FᵀF − I (strains ~1e-3 would lose three digits),
   P = F S, f_aI = Σ_g P_IJ ∂N_a/∂X_J |J| w_g.
 
 C is the plane-stress law σ = E/(1 − ν²)·((1 − ν) ε + ν tr(ε) I), used for S and E in
@@ -91,6 +93,11 @@ def plane_stress(strain, E, nu):
     return E / (1 - nu * nu) * ((1 - nu) * strain + nu * tr * jnp.eye(2))
 
 
+def green_lagrange(H):
+    """E = ½(FᵀF − I) = ½(H + Hᵀ + HᵀH) of the displacement gradients H (..., 2, 2)."""
+    return 0.5 * (H + jnp.swapaxes(H, -1, -2) + jnp.einsum("...ki,...kj->...ij", H, H))
+
+
 def displacement_gradient(X, u, dn_ref=None):
     """∇u = ∂u/∂X (P, 2, 2) at the points of ``dn_ref``, with ∂N/∂X and det J."""
     dN, det = gradients(X, dn_ref)
@@ -101,9 +108,7 @@ def internal_force(X, u, E, nu, nonlinear: bool):
     """Element internal-force vector f_e (8, 2), N, for node coordinates X and displacements u."""
     H, dN, det = displacement_gradient(X, u)
     if nonlinear:
-        F = jnp.eye(2) + H
-        green = 0.5 * (jnp.einsum("gki,gkj->gij", F, F) - jnp.eye(2))
-        P = F @ plane_stress(green, E, nu)
+        P = (jnp.eye(2) + H) @ plane_stress(green_lagrange(H), E, nu)
     else:
         P = plane_stress(0.5 * (H + jnp.swapaxes(H, -1, -2)), E, nu)
     return jnp.einsum("gij,gaj,g->ai", P, dN, det * GAUSS_WEIGHTS)
@@ -115,7 +120,7 @@ def cauchy_stress(X, u, E, nu, nonlinear: bool, dn_ref=None):
     if not nonlinear:
         return plane_stress(0.5 * (H + jnp.swapaxes(H, -1, -2)), E, nu)
     F = jnp.eye(2) + H
-    S = plane_stress(0.5 * (jnp.einsum("gki,gkj->gij", F, F) - jnp.eye(2)), E, nu)
+    S = plane_stress(green_lagrange(H), E, nu)
     return F @ S @ jnp.swapaxes(F, -1, -2) / jnp.linalg.det(F)[:, None, None]
 
 

@@ -183,7 +183,7 @@ def flank_clearances(design, x, mesh: MeshIndex, metric: str = "min", samples: i
 def neutral(mesh: MeshIndex, X, u) -> Neutral:
     """:class:`Neutral` of the node coordinates X and displacements u (N, 2)."""
     x = X + u
-    line = mesh.neutral
+    line = jnp.asarray(mesh.neutral)
     ids = line[mesh.axis]
     phi = jnp.asarray(mesh.phi)
     er = jnp.stack([jnp.sin(phi), jnp.cos(phi)], -1)
@@ -217,7 +217,7 @@ class MeshIndex(NamedTuple):
 
     @classmethod
     def of(cls, mesh) -> MeshIndex:
-        return cls(*(jnp.asarray(getattr(mesh, f)) for f in cls._fields))
+        return cls(*(np.asarray(getattr(mesh, f)) for f in cls._fields))
 
 
 @jax.jit

@@ -1,14 +1,17 @@
 """The linear and nonlinear solves of the FE system (formulation §7).
 
 The unknowns, supports and residual are those of :mod:`swgjax.fem._system`. Newton on
-F(z) = 0 with the sparse tangent ∂F/∂z factorized by SuperLU (``scipy.sparse.linalg``);
+F(z) = 0 with the sparse tangent ∂F/∂z factorized by SuperLU (``scipy.sparse.linalg``,
+chosen by measurement against KLU, UMFPACK and PARDISO: ``benchmarks/bench_fem_solvers.py``);
 the linear solve is one such step of the small-strain system.
 
 Nonlinear convergence: the relative residual is ‖F_free‖ / F_scale over the force rows,
 with F_scale = ‖(f_e)_e‖, the Euclidean norm of all element internal-force vectors
 stacked (before assembly) at the current iterate. Unlike the reactions alone it does not
-cancel, so round-off sits near 1e-15 of it and the target 1e-10 is meaningful. The
-prescribed rows and the support equation are linear, exact after the first step.
+cancel, so the target 1e-10 is meaningful: the floor, set by the conditioning of the
+thin ring's stiffness (SuperLU's solve) and the round-off of the assembled forces, is
+measured at ≈ 3e-12. The prescribed rows and the support equation are linear, exact
+after the first step.
 """
 
 from __future__ import annotations
@@ -23,6 +26,11 @@ import scipy.sparse.linalg as spla
 from .._units import integer, number
 from ._mesh import node_coordinates
 from ._system import State, check_support, fe_system, free_rows, state, tangent, to_global
+
+
+PERMUTATION = "MMD_AT_PLUS_A"
+"""SuperLU's column ordering: 33–42 % less fill than its default COLAMD on this system
+(``benchmarks/bench_fem_solvers.py``), same residuals."""
 
 
 class Material(NamedTuple):
@@ -156,10 +164,10 @@ def newton(system, design, material, nonlinear: bool, steps: int, tol: float, ma
                         f"iterations at load {load:.3f}",
                         history,
                     )
-            J = tangent(st, system)
+            J = tangent(st, system, material)
             tc = time.perf_counter()
             t_asm += tc - tb
-            z = z - spla.splu(J).solve(st.F)
+            z = z - spla.splu(J, permc_spec=PERMUTATION).solve(st.F)
             t_sol += time.perf_counter() - tc
             iteration += 1
     return z, tuple(history), {"assembly": t_asm, "solve": t_sol}

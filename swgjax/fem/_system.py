@@ -16,8 +16,10 @@ Supports (the wave generator's contact):
 Symmetry fixes u_x on Θ = 0 and u_y on Θ = π/2 (u·e_θ for the inner corner nodes).
 
 The residual F(z; design) has one row per unknown: the local internal force
-(Tᵀ f_int)_i on a free dof, q_i − s·g_i on a prescribed dof (g_i = w(Θ_i) on the patch,
-0 on symmetry), and the support equation. It is one JAX function of the design (the
+(Tᵀ f_int)_i on a free dof, E·(q_i − s·g_i) on a prescribed dof (g_i = w(Θ_i) on the
+patch, 0 on symmetry), and E times the support equation. The factor E (Young's modulus
+times the unit thickness, N/mm) gives every row the unit of a force, which keeps the
+tangent well conditioned. It is one JAX function of the design (the
 node coordinates by :func:`swgjax.fem._mesh.node_coordinates`), used by the Newton solve
 (its value) and by the adjoint (its derivatives). Which inner nodes are prescribed is a
 mask computed from the design and held constant under differentiation: the patch moves
@@ -27,6 +29,7 @@ the patch edge.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from typing import NamedTuple
 
@@ -66,8 +69,8 @@ def check_support(design, support: str | None) -> str:
 class System:
     """Static structure of the FE system of one mesh topology and support.
 
-    Compared and hashed by identity (it is a static argument of compiled functions);
-    build it once per mesh with :func:`fe_system`.
+    A static argument of compiled functions: compared and hashed by its content (a
+    digest of the arrays), so two systems of the same topology share the programs.
     """
 
     def __init__(self, mesh, support: str, patch_half_width: float):
@@ -88,6 +91,16 @@ class System:
         self.gauge = 2 * neutral0 + 1 if support == "rollers" else -1
         self.edofs = (2 * self.elements[:, :, None] + np.arange(2)).reshape(-1, 16)
         self.n = 2 * self.n_nodes + 1  # unknowns (q, s)
+        digest = hashlib.sha256()
+        for a in (self.recipe, self.elements, self.inner, self.symmetry):
+            digest.update(np.ascontiguousarray(a).tobytes())
+        self._key = (digest.hexdigest(), support, self.patch_half_width, self.gauge)
+
+    def __hash__(self):
+        return hash(self._key)
+
+    def __eq__(self, other):
+        return isinstance(other, System) and self._key == other._key
 
 
 def fe_system(mesh, support: str, patch_half_width: float = PATCH_HALF_WIDTH) -> System:
@@ -149,11 +162,12 @@ def _residual_and_forces(z, design, system, material, nonlinear, load):
     F = to_local(f.reshape(-1, 2), X, system)
     mask, g = supports(design, X, system)
     radial = system.radial
-    F = F.at[radial].set(mask * (q[radial] - s * g) + (1 - mask) * F[radial])
-    F = F.at[system.symmetry].set(q[system.symmetry])
+    k = material.E  # N/mm: prescribed rows in force units
+    F = F.at[radial].set(mask * k * (q[radial] - s * g) + (1 - mask) * F[radial])
+    F = F.at[system.symmetry].set(k * q[system.symmetry])
     w0 = design.deformation * design.module
     last = q[system.gauge] - load * w0 if system.gauge >= 0 else s - load
-    return jnp.append(F, last), fe
+    return jnp.append(F, k * last), fe
 
 
 class State(NamedTuple):
@@ -187,7 +201,7 @@ def state(z, design, system: System, material, nonlinear: bool, load: float = 1.
     return State(F, float(scale), mask, g, theta, ke)
 
 
-def tangent(st: State, system: System) -> sp.csc_matrix:
+def tangent(st: State, system: System, material) -> sp.csc_matrix:
     """∂F/∂z (2N + 1)² as a sparse matrix, from the element tangents of ``st``."""
     n2 = 2 * system.n_nodes
     rows = np.repeat(system.edofs, 16, axis=1).ravel()
@@ -207,14 +221,12 @@ def tangent(st: State, system: System) -> sp.csc_matrix:
     prescribed = np.zeros(n2)
     prescribed[system.radial] = st.mask
     prescribed[system.symmetry] = 1.0
-    A = sp.diags(1.0 - prescribed) @ Kq + sp.diags(prescribed)
+    k = float(material.E)
+    A = sp.diags(1.0 - prescribed) @ Kq + sp.diags(k * prescribed)
     col = np.zeros(n2)
-    col[system.radial] = -st.mask * st.g  # ∂(q_i − s g_i)/∂s
+    col[system.radial] = -k * st.mask * st.g  # ∂E(q_i − s g_i)/∂s
     row = np.zeros(n2 + 1)
-    if system.gauge >= 0:
-        row[system.gauge] = 1.0
-    else:
-        row[-1] = 1.0
+    row[system.gauge if system.gauge >= 0 else -1] = k
     return sp.vstack([sp.hstack([A, sp.csr_matrix(col[:, None])]), sp.csr_matrix(row[None, :])], format="csc")
 
 
