@@ -10,6 +10,7 @@ import pytest
 import swgjax
 from swgjax._profiles import fs_flank_point, fs_half_angle
 from swgjax.fem import LEVELS, Resolution, build_mesh, check_jacobians, inp_text
+from swgjax.fem._mesh import node_coordinates
 
 SEED = swgjax.seed_design()
 G = swgjax.geometry(SEED, np)
@@ -128,7 +129,9 @@ def test_mesh_is_identical_to_the_one_before_build_mesh_was_split(mesh):
     for prefix, m in (("teeth", mesh), ("ring", build_mesh(SEED, LEVELS["coarse"], teeth=False))):
         for field in m._fields:
             value = getattr(m, field)
-            if isinstance(value, np.ndarray):
+            if field == "recipe":  # added after the split: the nodes as a function of the design
+                np.testing.assert_allclose(node_coordinates(SEED, value, np), m.nodes, rtol=0, atol=1e-12)
+            elif isinstance(value, np.ndarray):
                 before = ref[f"{prefix}_{field}"]
                 assert value.dtype == before.dtype, (prefix, field)
                 np.testing.assert_array_equal(value, before, err_msg=f"{prefix} {field}")

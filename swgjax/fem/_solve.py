@@ -1,8 +1,8 @@
 """The linear and nonlinear solves of the FE system (formulation §7).
 
 The unknowns, supports and residual are those of :mod:`swgjax.fem._system`. Newton on
-F(z) = 0 with the sparse tangent ∂F/∂z factorized by SuperLU (``scipy.sparse.linalg``);
-the linear solve is one such step of the small-strain system.
+F(z) = 0 with the sparse tangent ∂F/∂z, rows equilibrated, factorized by SuperLU
+(``scipy.sparse.linalg``); the linear solve is one such step of the small-strain system.
 
 Nonlinear convergence: the relative residual is ‖F_free‖ / F_scale over the force rows,
 with F_scale = ‖(f_e)_e‖, the Euclidean norm of all element internal-force vectors
@@ -18,11 +18,12 @@ from typing import Callable, NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .._units import integer, number
 from ._mesh import node_coordinates
-from ._system import State, check_support, fe_system, free_rows, state, tangent, to_global
+from ._system import PATCH_HALF_WIDTH, State, check_support, fe_system, free_rows, state, tangent, to_global
 
 
 class Material(NamedTuple):
@@ -85,11 +86,18 @@ def _displacements(system, design, z):
 
 
 def solve_linear(
-    mesh, design, material: Material = Material(), *, support: str | None = None, progress: Callable | None = None
+    mesh,
+    design,
+    material: Material = Material(),
+    *,
+    support: str | None = None,
+    patch_half_width: float = PATCH_HALF_WIDTH,
+    progress: Callable | None = None,
 ) -> Solution:
     """Small-strain solve with ``support`` (default: rollers for roller generators,
-    surface for the cam). ``progress(str)`` receives status lines."""
-    return _solve(mesh, design, material, support, False, 1, 1e-10, 1, progress)
+    surface for the cam) and the rollers' patch half-width (rad). ``progress(str)``
+    receives status lines."""
+    return _solve(mesh, design, material, support, patch_half_width, False, 1, 1e-10, 1, progress)
 
 
 def solve_nonlinear(
@@ -98,6 +106,7 @@ def solve_nonlinear(
     material: Material = Material(),
     *,
     support: str | None = None,
+    patch_half_width: float = PATCH_HALF_WIDTH,
     steps: int = 2,
     tol: float = 1e-10,
     max_iterations: int = 20,
@@ -105,22 +114,23 @@ def solve_nonlinear(
 ) -> Solution:
     """Total-Lagrangian St Venant–Kirchhoff solve by Newton with ``steps`` load steps.
 
-    Each load step raises the load factor to λ = i/steps (the prescribed values, or the
-    rollers' w0), takes a tangent predictor, then Newton iterations until
+    ``support`` and ``patch_half_width`` (rad) as for :func:`solve_linear`. Each load
+    step raises the load factor to λ = i/steps (the prescribed values, or the rollers'
+    w0), takes a tangent predictor, then Newton iterations until
     ‖F_free‖/F_scale ≤ ``tol`` (see module docstring). Raises :class:`ConvergenceError`
     with the full history if a step needs more than ``max_iterations``.
     """
     integer("steps", steps)
     number("tol", tol, low=0.0, low_open=True)
     integer("max_iterations", max_iterations)
-    return _solve(mesh, design, material, support, True, steps, tol, max_iterations, progress)
+    return _solve(mesh, design, material, support, patch_half_width, True, steps, tol, max_iterations, progress)
 
 
-def _solve(mesh, design, material, support, nonlinear, steps, tol, max_iterations, progress) -> Solution:
+def _solve(mesh, design, material, support, patch_half_width, nonlinear, steps, tol, max_iterations, progress) -> Solution:
     material.validate()
     support = check_support(design, support)
     t0 = time.perf_counter()
-    system = fe_system(mesh, support)
+    system = fe_system(mesh, support, patch_half_width)
     name = "nonlinear" if nonlinear else "linear"
     _report(progress, f"{name}: {len(mesh.elements)} elements, {system.n} unknowns, {support} support")
     z = np.zeros(system.n)
@@ -149,7 +159,10 @@ def _solve(mesh, design, material, support, nonlinear, steps, tol, max_iteration
             J = tangent(st, system)
             tc = time.perf_counter()
             t_asm += tc - tb
-            z = z - spla.splu(J).solve(st.F)
+            # Row equilibration: the prescribed rows (entries 1) beside stiffness rows (~E mm)
+            # cost digits otherwise (u then depends on E at 1e-10 mm instead of round-off).
+            D = sp.diags(1.0 / abs(J).max(axis=1).toarray().ravel())
+            z = z - spla.splu((D @ J).tocsc()).solve(D @ st.F)
             t_sol += time.perf_counter() - tc
             iteration += 1
     total = time.perf_counter() - t0
