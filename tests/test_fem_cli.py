@@ -39,7 +39,19 @@ def test_fem_command_json_and_inp(tmp_path, capsys):
         assert len(part["phi_rad"]) == swgjax.seed_design().z_flex // 4 + 1
     assert data["solver"]["nonlinear"]["relative_residual"] <= 1e-10
     assert data["mesh"]["elements"] == 350 and "total" in data["timings_s"]
+    assert data["support"] == "rollers"  # the seed's four-roller generator
     assert "*ELEMENT, TYPE=CPS8" in inp.read_text()
+    # the deck prescribes the roller patches only, at the linear solve's scale
+    bnd = inp.read_text().split("*BOUNDARY")[1].split("*NODE PRINT")[0].strip().splitlines()
+    assert len(bnd) < 10
+
+
+def test_fem_support_option(tmp_path, capsys):
+    out = tmp_path / "fem.json"
+    assert main(["fem", "--level", "coarse", "--quiet", "--solve", "linear", "--support", "surface", "--json", str(out)]) == 0
+    assert "linear FEM, surface support" in capsys.readouterr().out
+    data = json.loads(out.read_text())
+    assert data["support"] == "surface" and data["solver"]["linear"]["scale"] == 1.0
 
 
 def test_fem_command_rejects_bad_design(tmp_path, capsys):
@@ -51,29 +63,58 @@ def test_fem_command_rejects_bad_design(tmp_path, capsys):
         main(["fem", "--level", "huge"])
 
 
-def test_validate_command(tmp_path, capsys):
-    out = tmp_path / "v.json"
-    figs = tmp_path / "figs"
-    assert main(["validate", "--level", "coarse", "--quiet", "--json", str(out), "--out", str(figs)]) == 0
-    captured = capsys.readouterr()
-    assert captured.err == ""  # --quiet
-    text = captured.out
-    assert "deviation table" in text and text.count("HELD") == 3
-    assert sorted(p.name for p in figs.iterdir()) == sorted(fem_cli.VALIDATE_ARTIFACTS)
-    assert json.loads((figs / "validate.json").read_text())["verdicts"] == json.loads(out.read_text())["verdicts"]
-    assert "[HELD]" in (figs / "validate.txt").read_text() or "[NOT HELD]" in (figs / "validate.txt").read_text()
+def check_validate_outputs(out, figs, supports):
     data = json.loads(out.read_text())
+    assert json.loads((figs / "validate.json").read_text())["verdicts"] == data["verdicts"]
+    assert "[HELD]" in (figs / "validate.txt").read_text() or "[NOT HELD]" in (figs / "validate.txt").read_text()
+    assert sorted(p.name for p in figs.iterdir()) == sorted(fem_cli.VALIDATE_ARTIFACTS)
     assert set(data["methods"]) == set(swgjax.PRESETS)
     for part in [*data["methods"].values(), *data["fem"].values()]:
         assert set(part) == KEYS
-    assert [r["quantity"] for r in data["deviation"]] == ["w", "v", "mu", "theta_v", "phi_1"]
-    assert len(data["verdicts"]) == 3 and all(isinstance(v["held"], bool) for v in data["verdicts"])
-    assert all(set(v) == {"claim", "held", "text"} for v in data["verdicts"])
-    assert len(list(figs.glob("*.png"))) == 3
+    assert data["support"] == supports[0] and list(data["models"]) == supports
+    for support, model in data["models"].items():
+        assert set(model) == set(fem.MODEL_KEYS) and model["support"] == support
+        assert [r["quantity"] for r in model["deviation"]] == ["w", "v", "mu", "theta_v", "phi_1"]
+        assert model["closest_method"] in swgjax.PRESETS
+        assert len(model["verdicts"]) == 3 and all(isinstance(v["held"], bool) for v in model["verdicts"])
+        assert all(set(v) == {"claim", "held", "text"} for v in model["verdicts"])
+    assert data["models"][supports[0]]["deviation"] == data["deviation"]  # the top level is the first model
     # the methods' w is the theory field: ρ − r_m = w(φ) for the displacement method
     w = np.array(data["methods"]["displacement"]["w_mm"])
     phi = np.array(data["methods"]["displacement"]["phi_rad"])
     np.testing.assert_allclose(w, np.asarray(swgjax.displacement(swgjax.seed_design(), phi).w), atol=1e-12)
+
+
+def test_validate_command(tmp_path, capsys):
+    out = tmp_path / "v.json"
+    figs = tmp_path / "figs"
+    assert main(["validate", "--level", "coarse", "--support", "rollers", "--quiet", "--json", str(out), "--out", str(figs)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""  # --quiet
+    text = captured.out
+    assert "deviation table (rollers support)" in text and text.count("HELD") == 3
+    assert "closest to the rollers-supported nonlinear FEM: " in text and "surface support" not in text
+    check_validate_outputs(out, figs, ["rollers"])
+
+
+@pytest.mark.slow
+def test_validate_runs_both_support_models_of_a_roller_generator(tmp_path, capsys):
+    out = tmp_path / "v.json"
+    figs = tmp_path / "figs"
+    assert main(["validate", "--level", "coarse", "--quiet", "--json", str(out), "--out", str(figs)]) == 0
+    text = capsys.readouterr().out
+    assert text.count("HELD") == 6 and text.index("=== FEM model: rollers") < text.index("=== FEM model: surface")
+    check_validate_outputs(out, figs, ["rollers", "surface"])
+
+
+def test_study_supports():
+    seed = swgjax.seed_design()
+    cosine = swgjax.design_from_dict({**swgjax.design_to_dict(seed), "wave_generator": "cosine"})
+    assert fem.study_supports(seed) == ("rollers", "surface")
+    assert fem.study_supports(seed, "surface") == ("surface",)
+    assert fem.study_supports(cosine) == ("surface",)
+    with pytest.raises(ValueError, match="support='rollers' is invalid for wave_generator='cosine'"):
+        fem.study_supports(cosine, "rollers")
 
 
 @pytest.mark.parametrize("command", ["fem", "validate"])
@@ -91,6 +132,15 @@ def test_path_and_argument_errors_come_before_the_mesh(capsys, tmp_path, monkeyp
     for name in ("build_mesh", "run_study", "solve_linear", "solve_nonlinear"):
         monkeypatch.setattr(fem_cli, name, boom)
     assert phrase in one_line_error(capsys, [command, "--level", "coarse", *extra])
+
+
+def test_rollers_on_a_cam_is_refused_before_the_mesh(capsys, tmp_path, monkeypatch):
+    monkeypatch.setattr(fem_cli, "build_mesh", boom)
+    cam = tmp_path / "cam.toml"
+    cam.write_text('wave_generator = "cosine"\n')
+    for command in ("fem", "validate"):
+        err = one_line_error(capsys, [command, "--design", str(cam), "--support", "rollers"])
+        assert "support='rollers' is invalid" in err and "support='surface'" in err
 
 
 def test_fem_inp_into_a_missing_folder_and_a_bent_design_are_refused_before_the_mesh(capsys, tmp_path, monkeypatch):

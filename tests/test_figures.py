@@ -80,8 +80,11 @@ def test_backlash_figure(pure):
 
 
 def test_study_figures(pure):
-    study = fem.run_study(swgjax.seed_design(), fem.LEVELS["coarse"], like_for_like=False)
-    figures = pure(study_figures, study)
+    studies = [
+        fem.run_study(swgjax.seed_design(), fem.LEVELS["coarse"], support=support, like_for_like=False)
+        for support in fem.SUPPORTS
+    ]
+    figures = pure(study_figures, *studies)
     assert list(figures) == ["fem_backlash", "fem_backlash_error", "fem_fields"]
     for name, fig in figures.items():
         assert_labelled(fig)
@@ -89,6 +92,8 @@ def test_study_figures(pure):
         if name != "fem_fields":
             assert_own_scales(fig)
     assert len(figures["fem_fields"].axes) == 10
+    labels = [t.get_text() for t in figures["fem_backlash"].legends[0].get_texts()]
+    assert "FEM rollers, nonlinear, min" in labels and "FEM surface, nonlinear, min" in labels
 
 
 def test_optimization_figure(pure):

@@ -1,7 +1,9 @@
 """FEM validation model of the toothed flexspline ring (formulation §7).
 
 A quarter ring of 8-node serendipity quadrilaterals (plane stress, 3×3 Gauss) with
-involute teeth, loaded by the wave generator through u·e_r = w(Θ) on the inner surface.
+involute teeth, loaded by the wave generator through u·e_r = s·w(Θ) on the inner surface: on a small
+patch at each roller (``rollers``, the default for roller generators) or on all of it
+(``surface``, the cam).
 Element kernels are JAX (vmapped, tangents by autodiff); linear systems are solved by
 ``scipy.sparse``. Lengths mm, E in MPa, angles rad; frame S_w with Θ from +y toward +x.
 """
@@ -10,10 +12,12 @@ from ._study import CLAIMS as CLAIMS
 from ._study import Study as Study
 from ._study import Verdict as Verdict
 from ._study import analytic as analytic
+from ._study import closest_method as closest_method
 from ._study import deviation_table as deviation_table
 from ._study import linear_vs_nonlinear as linear_vs_nonlinear
 from ._study import method_errors as method_errors
 from ._study import run_study as run_study
+from ._study import study_supports as study_supports
 from ._study import verdicts as verdicts
 from .._lazy import lazy_attributes as _lazy_attributes
 from ._assembly import assemble as assemble
@@ -33,6 +37,7 @@ from ._post import ToothResults as ToothResults
 from ._post import neutral_results as neutral_results
 from ._post import rim_von_mises as rim_von_mises
 from ._post import tooth_results as tooth_results
+from ._report import MODEL_KEYS as MODEL_KEYS
 from ._report import fem_payload as fem_payload
 from ._report import format_deviation as format_deviation
 from ._report import format_errors as format_errors
@@ -42,11 +47,14 @@ from ._report import format_stress as format_stress
 from ._report import format_teeth as format_teeth
 from ._report import format_verdicts as format_verdicts
 from ._report import study_payload as study_payload
+from ._report import validation_payload as validation_payload
 from ._solve import ConvergenceError as ConvergenceError
 from ._solve import Material as Material
 from ._solve import Solution as Solution
 from ._solve import solve_linear as solve_linear
 from ._solve import solve_nonlinear as solve_nonlinear
+from ._system import PATCH_HALF_WIDTH as PATCH_HALF_WIDTH
+from ._system import SUPPORTS as SUPPORTS
 
 
 # The figures (matplotlib) load on first use.

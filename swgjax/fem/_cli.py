@@ -33,10 +33,11 @@ from ._report import (
     format_stress,
     format_teeth,
     format_verdicts,
-    study_payload,
+    validation_payload,
 )
 from ._solve import Material, solve_linear, solve_nonlinear
-from ._study import deviation_table, run_study, verdicts
+from ._study import deviation_table, run_study, study_supports, verdicts
+from ._system import SUPPORTS, check_support
 
 FEM_ARTIFACTS = {
     "fem.json": "per-tooth arrays, mesh, residuals, stress, timings (as --json)",
@@ -46,17 +47,18 @@ FEM_ARTIFACTS = {
 """The files of ``swgjax fem --out DIR``."""
 
 VALIDATE_ARTIFACTS = {
-    "validate.json": "the study (as --json)",
+    "validate.json": "the study of every support model (as --json)",
     "validate.txt": "the printed report",
-    "fem_backlash.png": "j+ and j- of every method and the FEM",
-    "fem_backlash_error.png": "j_method - j_FEM",
-    "fem_fields.png": "w, v, theta_v, phi_1, mu: theory and theory - FEM",
+    "fem_backlash.png": "j+ and j- of every method and the FEM of every support model",
+    "fem_backlash_error.png": "j_method - j_FEM per support model",
+    "fem_fields.png": "w, v, theta_v, phi_1, mu: theory and theory - FEM per support model",
 }
 """The files of ``swgjax validate --out DIR``."""
 
 
-def _add_model_arguments(p) -> None:
+def _add_model_arguments(p, support_help: str) -> None:
     add_design_argument(p)
+    p.add_argument("--support", choices=SUPPORTS, help=support_help)
     p.add_argument("--level", choices=list(LEVELS), default="default", help="mesh refinement level (default: default)")
     for name, text in (
         ("rim", "element layers through the rim (even)"),
@@ -80,7 +82,12 @@ def register(subparsers) -> None:
             "fields, residuals and rim stress; writes --json, --inp and the files of --out."
         ),
     )
-    _add_model_arguments(p)
+    _add_model_arguments(
+        p,
+        "wave generator contact (formulation §7): u.e_r prescribed on a small patch at each roller "
+        "(rollers) or on the whole inner surface (surface); default rollers for roller generators, "
+        "surface for the cosine cam",
+    )
     p.add_argument(
         "--solve",
         choices=("linear", "nonlinear", "both"),
@@ -99,7 +106,11 @@ def register(subparsers) -> None:
             "claims; writes --json and, with --out, the JSON, the report and the three figures."
         ),
     )
-    _add_model_arguments(p)
+    _add_model_arguments(
+        p,
+        "study only this support model; default both (rollers, then surface) for roller generators, "
+        "surface for the cosine cam",
+    )
     add_json_argument(p, "the study: FEM and every method per tooth, deviation table, errors, verdicts")
     add_out_argument(p, VALIDATE_ARTIFACTS)
     add_renamed(p, "--plot-dir", "--out DIR", takes_value=True)
@@ -110,6 +121,7 @@ def _setup(args):
     """Check every path and argument before any computation; the design, resolution, material."""
     check_outputs(args)
     design = design_from_args(args)
+    check_support(design, args.support)
     overrides = {k: getattr(args, k) for k in Resolution._fields if getattr(args, k) is not None}
     resolution = LEVELS[args.level]._replace(**overrides)
     validate_inputs(design, resolution)
@@ -128,24 +140,26 @@ def run_fem(args) -> int:
     s = mesh.stats()
     progress(f"mesh: {s['elements']} CPS8 elements, {s['nodes']} nodes, {s['dofs']} dofs")
     report(f"mesh: {s['elements']} CPS8 elements ({s['rim_elements']} in the rim), {s['nodes']} nodes, {s['dofs']} dofs, {resolution}")
-    for path in destinations(args, "fem.inp", "inp"):
-        write_inp(path, mesh, design, material, nlgeom=args.solve == "nonlinear")
-        print(f"wrote {path}")
     kinds = ("linear", "nonlinear") if args.solve == "both" else (args.solve,)
     solutions, results, stress = {}, {}, {}
     for kind in kinds:
         if kind == "linear":
-            sol = solve_linear(mesh, design, material, progress=progress)
+            sol = solve_linear(mesh, design, material, support=args.support, progress=progress)
         else:
-            sol = solve_nonlinear(mesh, design, material, steps=args.steps, progress=progress)
+            sol = solve_nonlinear(mesh, design, material, support=args.support, steps=args.steps, progress=progress)
         solutions[kind], timings[kind] = sol, sol.timings["total"]
         with progress.step(f"{kind}: post-processing (tooth clearances, rim stress)"):
             results[kind] = tooth_results(mesh, design, sol.u)
             stress[kind] = rim_von_mises(mesh, sol.u, material, kind == "nonlinear")
-        report(f"\n{kind} FEM (um; '{NOT_ENGAGED}' = tip out of radial overlap):")
+        report(f"\n{kind} FEM, {sol.support} support (um; '{NOT_ENGAGED}' = tip out of radial overlap):")
         report(format_teeth(results[kind]))
         report(format_solver(kind, sol))
         report(format_stress(kind, stress[kind]))
+    # the deck's step is linear unless only the nonlinear solve runs; its scale s is that solve's
+    deck = solutions["nonlinear" if args.solve == "nonlinear" else "linear"]
+    for path in destinations(args, "fem.inp", "inp"):
+        write_inp(path, mesh, design, material, nlgeom=args.solve == "nonlinear", support=deck.support, scale=deck.scale)
+        print(f"wrote {path}")
     timings["total"] = time.perf_counter() - t0
     for path in destinations(args, "fem.json", "json"):
         write_json(path, fem_payload(design, mesh, solutions, results, stress, timings))
@@ -158,35 +172,44 @@ def run_fem(args) -> int:
 
 def run_validate(args) -> int:
     design, resolution, material, progress = _setup(args)
-    study = run_study(design, resolution, material, steps=args.steps, progress=progress)
+    studies = [
+        run_study(design, resolution, material, support=support, steps=args.steps, progress=progress)
+        for support in study_supports(design, args.support)
+    ]
     report = Report()
-    s = study.mesh.stats()
+    s = studies[0].mesh.stats()
     report(f"mesh: {s['elements']} CPS8 elements, {s['nodes']} nodes, {s['dofs']} dofs, {resolution}")
-    report(format_solver("linear", study.linear))
-    report(format_solver("nonlinear", study.nonlinear))
-    for kind, st in study.stress.items():
-        report(format_stress(kind, st))
-    report()
-    dev = deviation_table(study)
-    report(format_deviation(dev, "deviation table: theory vs nonlinear FEM (tooth-axis node on r_m)"))
-    report()
-    report(format_deviation(deviation_table(study, "linear"), "same, vs linear FEM"))
-    report()
-    report(format_errors(study))
-    report()
-    report(format_linear_vs_nonlinear(study))
-    report()
-    ver = verdicts(study)
-    report(format_verdicts(ver))
+    runs = []
+    for study in studies:
+        model = f"{study.support} support"
+        report(f"\n=== FEM model: {model} ===")
+        report(format_solver("linear", study.linear))
+        report(format_solver("nonlinear", study.nonlinear))
+        for kind, st in study.stress.items():
+            report(format_stress(kind, st))
+        report()
+        dev = deviation_table(study)
+        report(format_deviation(dev, f"deviation table ({model}): theory vs nonlinear FEM (tooth-axis node on r_m)"))
+        report()
+        report(format_deviation(deviation_table(study, "linear"), f"same, vs linear FEM ({model})"))
+        report()
+        report(format_errors(study))
+        report()
+        report(format_linear_vs_nonlinear(study))
+        report()
+        ver = verdicts(study)
+        report(f"verdicts ({model}):")
+        report(format_verdicts(ver))
+        runs.append((study, dev, ver))
     if args.out is not None:
         from ._figures import study_figures  # matplotlib only when figures are written
 
-        for name, fig in study_figures(study).items():
+        for name, fig in study_figures(*studies).items():
             for path in destinations(args, f"{name}.png"):
                 save_figure(fig, path)
                 print(f"wrote {path}")
     for path in destinations(args, "validate.json", "json"):
-        write_json(path, study_payload(study, dev, ver))
+        write_json(path, validation_payload(runs))
         print(f"wrote {path}")
     for path in destinations(args, "validate.txt"):
         path.write_text(report.text())

@@ -9,7 +9,7 @@ import numpy as np
 from .._cli_common import NOT_ENGAGED, json_list, table, um
 from .._io import design_to_dict
 from .._units import DEG, UM
-from ._study import OWN_FEM_METRIC, SPLIT_DEG, linear_vs_nonlinear, method_errors
+from ._study import OWN_FEM_METRIC, SPLIT_DEG, closest_method, linear_vs_nonlinear, method_errors
 
 ARRAY_KEYS = (
     ("phi_rad", "phi"), ("j_plus_mm", "j_plus"), ("j_minus_mm", "j_minus"),
@@ -50,9 +50,10 @@ def fem_payload(design, mesh, solutions: dict, results: dict, stress: dict, timi
     return {
         "design": design_to_dict(design),
         "mesh": mesh.stats(),
+        "support": next(iter(solutions.values())).support,  # every solve has the same
         "fem": {k: arrays(r) for k, r in results.items()},
         "solver": {
-            k: {"relative_residual": s.history[-1].residual, "history": _history(s), "timings_s": s.timings}
+            k: {"relative_residual": s.history[-1].residual, "history": _history(s), "timings_s": s.timings, "scale": s.scale}
             for k, s in solutions.items()
         },
         "rim_von_mises": {k: _stress(s) for k, s in stress.items()},
@@ -60,18 +61,37 @@ def fem_payload(design, mesh, solutions: dict, results: dict, stress: dict, timi
     }
 
 
+MODEL_KEYS = (
+    "support", "fem", "solver", "rim_von_mises", "deviation", "clearance_error_mm", "closest_method",
+    "linear_vs_nonlinear_mm", "verdicts",
+)
+"""Keys of one support model's part of the ``swgjax validate`` JSON (``models``)."""
+
+
 def study_payload(study, deviation, verdicts) -> dict:
-    """JSON of ``swgjax validate``: the FEM part plus every method, the table and the
-    verdicts (:class:`~swgjax.fem.Verdict`, written as claim, held and text)."""
+    """JSON of one :class:`~swgjax.fem.Study`: the FEM part plus every method, the table
+    and the verdicts (:class:`~swgjax.fem.Verdict`, written as claim, held and text)."""
     out = fem_payload(
         study.design, study.mesh, {"linear": study.linear, "nonlinear": study.nonlinear},
         study.fem, study.stress, study.timings,
     )
+    errors = method_errors(study)
     out["methods"] = {n: arrays(r) for n, r in study.methods.items()}
     out["deviation"] = deviation
-    out["clearance_error_mm"] = {n: e._asdict() for n, e in method_errors(study).items()}
+    out["clearance_error_mm"] = {n: e._asdict() for n, e in errors.items()}
+    out["closest_method"] = closest_method(errors)
     out["linear_vs_nonlinear_mm"] = linear_vs_nonlinear(study)
     out["verdicts"] = [{"claim": claim_text(v), "held": v.held, "text": verdict_text(v)} for v in verdicts]
+    return out
+
+
+def validation_payload(runs) -> dict:
+    """JSON of ``swgjax validate`` from ``runs`` [(study, deviation, verdicts), ...], one
+    per support model: the first model's payload at the top level (the keys of a single
+    study) and every model's part (:data:`MODEL_KEYS`) under ``models`` {support: ...}."""
+    parts = [study_payload(*run) for run in runs]
+    out = dict(parts[0])
+    out["models"] = {p["support"]: {k: p[k] for k in MODEL_KEYS} for p in parts}
     return out
 
 
@@ -90,7 +110,7 @@ def format_teeth(res) -> str:
 def format_solver(name, sol) -> str:
     t = sol.timings
     return (
-        f"{name}: relative residual {sol.history[-1].residual:.2e} after {len(sol.history)} iterates; "
+        f"{name} ({sol.support} support, scale s = {sol.scale:.6f}): relative residual {sol.history[-1].residual:.2e} after {len(sol.history)} iterates; "
         f"assembly {t['assembly']:.2f} s, solve {t['solve']:.2f} s, total {t['total']:.2f} s"
     )
 
@@ -109,19 +129,26 @@ def format_deviation(rows, title) -> str:
 
 
 def format_errors(study) -> str:
-    """Clearance errors per method against the nonlinear FEM: own metric, then ``min`` for all."""
+    """Clearance errors per method against the nonlinear FEM of the study's support: own
+    metric, then ``min`` for all; and the closest method (smallest RMS, own metric)."""
     split = f"{SPLIT_DEG:.0f}deg"
     header = ["method", "FEM metric", "max", "rms", "at phi", "<=" + split, ">" + split, "|", "min max", "min rms"]
     lfl = method_errors(study, like_for_like=True)
+    errors = method_errors(study)
     rows = []
-    for n, e in method_errors(study).items():
+    for n, e in errors.items():
         like = lfl.get(n)
         rows.append(
             [n, OWN_FEM_METRIC[n], um(e.max), um(e.rms), f"{e.phi_at_max * DEG:.2f}d", um(e.max_low), um(e.max_high), "|"]
             + ([um(like.max), um(like.rms)] if like else [NOT_ENGAGED, NOT_ENGAGED])
         )
-    title = "clearance error |j_method - j_FEM| (nonlinear FEM), um; own metric / min metric for all:"
-    return title + "\n" + table(header, rows, align="l" + "r" * (len(header) - 1), sep="  ")
+    title = f"clearance error |j_method - j_FEM| (nonlinear FEM, {study.support} support), um; own metric / min metric for all:"
+    best = closest_method(errors)
+    closest = (
+        f"closest to the {study.support}-supported nonlinear FEM: {best} "
+        f"(RMS {errors[best].rms * UM:.3f} um, max {errors[best].max * UM:.3f} um)"
+    )
+    return title + "\n" + table(header, rows, align="l" + "r" * (len(header) - 1), sep="  ") + "\n" + closest
 
 
 def format_linear_vs_nonlinear(study) -> str:
@@ -155,7 +182,7 @@ def verdict_text(verdict) -> str:
             lfl = d["min_metric"]
             arc = lfl["arclength"]
             text += (
-                f"with the min metric for every positioning the closest is {min(lfl, key=lambda n: lfl[n].rms)} "
+                f"with the min metric for every positioning the closest is {closest_method(lfl)} "
                 f"(arclength {arc.rms * UM:.3f} um RMS, max {arc.max * UM:.3f} um at {arc.phi_at_max * DEG:.1f} deg); "
             )
         best_lin = d["closest_vs_linear"]

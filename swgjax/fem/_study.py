@@ -5,7 +5,8 @@ the FEM clearance of its own metric (``tip`` for ``displacement``, ``min`` for `
 and ``arclength``); ``ivanov``'s ``centerline`` approximates the tip clearance, so it is
 compared with the FEM ``tip``. A second, like-for-like comparison uses the ``min``
 metric for every positioning, which isolates the positioning. The FEM reference is the
-nonlinear solve.
+nonlinear solve, under one support model (formulation §7: ``rollers`` or ``surface``);
+``swgjax validate`` runs one study per model of the design (:func:`study_supports`).
 
 Theory quantities per method, from its root point (ρ, φ_1) and tilt μ: w = ρ − r_m,
 v = ρ sin θ_v (the component along e_θ(φ)), θ_v = φ_1 − φ.
@@ -26,6 +27,7 @@ from .._units import UM
 from ._mesh import build_mesh
 from ._post import ToothResults, rim_von_mises, tooth_results
 from ._solve import Material, solve_linear, solve_nonlinear
+from ._system import SUPPORTS, check_support
 
 SPLIT_DEG = 30.0  # "beyond about 30°" of the seed's second claim
 V_TOL = 1e-5  # mm (10 nm): |v| − |v_FEM| must exceed this to count as "exceeds"
@@ -44,6 +46,15 @@ class Study(NamedTuple):
     methods: dict  # {preset: ToothResults} (j_* = own metric, j_*_min = positioning:min)
     stress: dict  # {"linear": RimStress, "nonlinear": RimStress}
     timings: dict  # seconds
+    support: str  # "rollers" or "surface", of both solves
+
+
+def study_supports(design, support: str | None = None) -> tuple[str, ...]:
+    """The support models to study: ``support`` alone if given, else both for a roller
+    generator (rollers first, the physical one) and ``surface`` for the cam."""
+    if support is not None:
+        return (check_support(design, support),)
+    return SUPPORTS if design.wave_generator != "cosine" else ("surface",)
 
 
 def analytic(design, phi, *, like_for_like: bool = True) -> dict:
@@ -81,22 +92,31 @@ def analytic(design, phi, *, like_for_like: bool = True) -> dict:
 
 
 def run_study(
-    design, resolution, material: Material = Material(), *, steps: int = 2, like_for_like: bool = True, progress=None
+    design,
+    resolution,
+    material: Material = Material(),
+    *,
+    support: str | None = None,
+    steps: int = 2,
+    like_for_like: bool = True,
+    progress=None,
 ) -> Study:
-    """Mesh, solve linear and nonlinear, post-process, and evaluate the analytic presets.
+    """Mesh, solve linear and nonlinear with ``support`` (default: rollers for roller
+    generators, surface for the cam), post-process, and evaluate the analytic presets.
 
     ``like_for_like=False`` skips the ``min``-metric variants of the presets whose own
     metric is not ``min`` (see :func:`analytic`); the like-for-like comparison is then
     left out of the reports.
     """
+    support = check_support(design, support)
     t0 = time.perf_counter()
     mesh = build_mesh(design, resolution)
     if progress:
         s = mesh.stats()
         progress(f"mesh: {s['elements']} CPS8 elements, {s['nodes']} nodes, {s['dofs']} dofs")
     t1 = time.perf_counter()
-    lin = solve_linear(mesh, design, material, progress=progress)
-    nl = solve_nonlinear(mesh, design, material, steps=steps, progress=progress)
+    lin = solve_linear(mesh, design, material, support=support, progress=progress)
+    nl = solve_nonlinear(mesh, design, material, support=support, steps=steps, progress=progress)
     t2 = time.perf_counter()
     if progress:
         progress("post-processing: tooth clearances and rim stress of both solves")
@@ -118,7 +138,7 @@ def run_study(
         "analytic": t4 - t3,
         "total": t4 - t0,
     }
-    return Study(design, mesh, lin, nl, fem, methods, stress, timings)
+    return Study(design, mesh, lin, nl, fem, methods, stress, timings, support)
 
 
 def _fem_j(fem: ToothResults, metric: str):
@@ -167,6 +187,11 @@ def method_errors(study: Study, reference: str = "nonlinear", like_for_like: boo
             pairs = [(r.j_plus, fp), (r.j_minus, fm)]
         out[name] = clearance_error(r.phi, pairs)
     return out
+
+
+def closest_method(errors: dict) -> str:
+    """The preset with the smallest RMS error in ``errors`` {preset: Error}."""
+    return min(errors, key=lambda n: errors[n].rms)
 
 
 DEVIATION_ROWS = (
@@ -236,7 +261,7 @@ def verdicts(study: Study) -> list[Verdict]:
     """
     own = method_errors(study)
     lfl = method_errors(study, like_for_like=True)
-    best = min(own, key=lambda n: own[n].rms)
+    best = closest_method(own)
     lin = method_errors(study, reference="linear")
     out = [
         Verdict(
@@ -246,7 +271,7 @@ def verdicts(study: Study) -> list[Verdict]:
                 "closest": best,
                 "rms": {n: e.rms for n, e in own.items()},
                 "min_metric": lfl if len(lfl) == len(own) else None,
-                "closest_vs_linear": min(lin, key=lambda n: lin[n].rms),
+                "closest_vs_linear": closest_method(lin),
                 "rms_vs_linear": {n: e.rms for n, e in lin.items()},
             },
         )
