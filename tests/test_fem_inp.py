@@ -23,8 +23,8 @@ def test_calculix_reproduces_the_model(tmp_path, nonlinear):
     fem.write_inp(tmp_path / "ring.inp", mesh, SEED, nlgeom=nonlinear)
     subprocess.run([CCX, "-i", "ring"], cwd=tmp_path, check=True, capture_output=True, timeout=120)
     ref = read_ccx_displacements(tmp_path / "ring.dat", mesh)
-    ours = (fem.solve_nonlinear if nonlinear else fem.solve_linear)(mesh, SEED).u
-    other = (fem.solve_linear if nonlinear else fem.solve_nonlinear)(mesh, SEED).u
+    ours = (fem.solve_nonlinear if nonlinear else fem.solve_linear)(mesh, SEED, support="surface").u
+    other = (fem.solve_linear if nonlinear else fem.solve_nonlinear)(mesh, SEED, support="surface").u
     scale = np.abs(ref).max()
     assert np.abs(ours - ref).max() <= 2e-4 * scale
     assert np.abs(other - ref).max() > 10 * np.abs(ours - ref).max()
