@@ -25,7 +25,7 @@ import scipy.sparse.linalg as spla
 
 from .._units import integer, number
 from ._mesh import node_coordinates
-from ._system import State, check_support, fe_system, free_rows, state, tangent, to_global
+from ._system import PATCH_HALF_WIDTH, State, check_support, fe_system, free_rows, state, tangent, to_global
 
 
 PERMUTATION = "MMD_AT_PLUS_A"
@@ -93,11 +93,18 @@ def _displacements(system, design, z):
 
 
 def solve_linear(
-    mesh, design, material: Material = Material(), *, support: str | None = None, progress: Callable | None = None
+    mesh,
+    design,
+    material: Material = Material(),
+    *,
+    support: str | None = None,
+    patch_half_width: float = PATCH_HALF_WIDTH,
+    progress: Callable | None = None,
 ) -> Solution:
     """Small-strain solve with ``support`` (default: rollers for roller generators,
-    surface for the cam). ``progress(str)`` receives status lines."""
-    return _solve(mesh, design, material, support, False, 1, 1e-10, 1, progress)
+    surface for the cam) and the rollers' patch half-width (rad). ``progress(str)``
+    receives status lines."""
+    return _solve(mesh, design, material, support, patch_half_width, False, 1, 1e-10, 1, progress)
 
 
 def solve_nonlinear(
@@ -106,6 +113,7 @@ def solve_nonlinear(
     material: Material = Material(),
     *,
     support: str | None = None,
+    patch_half_width: float = PATCH_HALF_WIDTH,
     steps: int = 2,
     tol: float = 1e-10,
     max_iterations: int = 20,
@@ -113,22 +121,23 @@ def solve_nonlinear(
 ) -> Solution:
     """Total-Lagrangian St Venant–Kirchhoff solve by Newton with ``steps`` load steps.
 
-    Each load step raises the load factor to λ = i/steps (the prescribed values, or the
-    rollers' w0), takes a tangent predictor, then Newton iterations until
+    ``support`` and ``patch_half_width`` (rad) as for :func:`solve_linear`. Each load
+    step raises the load factor to λ = i/steps (the prescribed values, or the rollers'
+    w0), takes a tangent predictor, then Newton iterations until
     ‖F_free‖/F_scale ≤ ``tol`` (see module docstring). Raises :class:`ConvergenceError`
     with the full history if a step needs more than ``max_iterations``.
     """
     integer("steps", steps)
     number("tol", tol, low=0.0, low_open=True)
     integer("max_iterations", max_iterations)
-    return _solve(mesh, design, material, support, True, steps, tol, max_iterations, progress)
+    return _solve(mesh, design, material, support, patch_half_width, True, steps, tol, max_iterations, progress)
 
 
-def _solve(mesh, design, material, support, nonlinear, steps, tol, max_iterations, progress) -> Solution:
+def _solve(mesh, design, material, support, patch_half_width, nonlinear, steps, tol, max_iterations, progress) -> Solution:
     material.validate()
     support = check_support(design, support)
     t0 = time.perf_counter()
-    system = fe_system(mesh, support)
+    system = fe_system(mesh, support, patch_half_width)
     z, history, timings = newton(system, design, material, nonlinear, steps, tol, max_iterations, progress)
     timings["total"] = time.perf_counter() - t0
     return Solution(_displacements(system, design, z), nonlinear, history, timings, support, float(z[-1]), z)
