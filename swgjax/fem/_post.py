@@ -193,9 +193,10 @@ def neutral(mesh: MeshIndex, X, u) -> Neutral:
     p = x[ids]
     phi1 = _angle(p)
     sides = []
-    for t_end, offset in ((1.0, -2), (-1.0, 0)):  # edge ending / starting at the node
+    for t_end, offset, missing in ((1.0, -2, 0), (-1.0, 0, -1)):  # edge ending / starting at the node
         idx = jnp.clip(mesh.axis[:, None] + offset + jnp.arange(3), 0, len(line) - 1)
         d = _edge_tangent(x[line[idx]], t_end)
+        d = d.at[missing].set(1.0)  # no edge beyond a symmetry line (replaced below): not 0/0
         sides.append(d / radius(d[:, 0], d[:, 1])[:, None])
     # On a symmetry line the missing edge is the mirror of the present one, (t_x, −t_y)
     # at Θ = 0 and (−t_x, t_y) at Θ = π/2 (mirrored and reversed).
