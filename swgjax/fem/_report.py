@@ -63,7 +63,7 @@ def fem_payload(design, mesh, solutions: dict, results: dict, stress: dict, timi
 
 MODEL_KEYS = (
     "support", "fem", "solver", "rim_von_mises", "deviation", "clearance_error_mm", "closest_method",
-    "linear_vs_nonlinear_mm", "verdicts",
+    "working_flank_error_mm", "closest_method_working_flank", "linear_vs_nonlinear_mm", "verdicts",
 )
 """Keys of one support model's part of the ``swgjax validate`` JSON (``models``)."""
 
@@ -80,6 +80,9 @@ def study_payload(study, deviation, verdicts) -> dict:
     out["deviation"] = deviation
     out["clearance_error_mm"] = {n: e._asdict() for n, e in errors.items()}
     out["closest_method"] = closest_method(errors)
+    working = method_errors(study, flanks="plus")
+    out["working_flank_error_mm"] = {n: e._asdict() for n, e in working.items()}
+    out["closest_method_working_flank"] = closest_method(working)
     out["linear_vs_nonlinear_mm"] = linear_vs_nonlinear(study)
     out["verdicts"] = [{"claim": claim_text(v), "held": v.held, "text": verdict_text(v)} for v in verdicts]
     return out
@@ -130,25 +133,31 @@ def format_deviation(rows, title) -> str:
 
 def format_errors(study) -> str:
     """Clearance errors per method against the nonlinear FEM of the study's support: own
-    metric, then ``min`` for all; and the closest method (smallest RMS, own metric)."""
+    metric over both flanks and over the working flank j₊, then ``min`` for all; and the
+    closest method (smallest RMS, own metric) by both counts."""
     split = f"{SPLIT_DEG:.0f}deg"
-    header = ["method", "FEM metric", "max", "rms", "at phi", "<=" + split, ">" + split, "|", "min max", "min rms"]
+    header = ["method", "FEM metric", "max", "rms", "at phi", "<=" + split, ">" + split, "|", "j+ max", "j+ rms",
+              "|", "min max", "min rms"]
     lfl = method_errors(study, like_for_like=True)
     errors = method_errors(study)
+    working = method_errors(study, flanks="plus")
     rows = []
     for n, e in errors.items():
-        like = lfl.get(n)
+        like, p = lfl.get(n), working[n]
         rows.append(
             [n, OWN_FEM_METRIC[n], um(e.max), um(e.rms), f"{e.phi_at_max * DEG:.2f}d", um(e.max_low), um(e.max_high), "|"]
+            + [um(p.max), um(p.rms), "|"]
             + ([um(like.max), um(like.rms)] if like else [NOT_ENGAGED, NOT_ENGAGED])
         )
     title = f"clearance error |j_method - j_FEM| (nonlinear FEM, {study.support} support), um; own metric / min metric for all:"
-    best = closest_method(errors)
-    closest = (
-        f"closest to the {study.support}-supported nonlinear FEM: {best} "
-        f"(RMS {errors[best].rms * UM:.3f} um, max {errors[best].max * UM:.3f} um)"
-    )
-    return title + "\n" + table(header, rows, align="l" + "r" * (len(header) - 1), sep="  ") + "\n" + closest
+    lines = []
+    for label, errs in (("both flanks", errors), ("working flank j+", working)):
+        best = closest_method(errs)
+        lines.append(
+            f"closest to the {study.support}-supported nonlinear FEM ({label}): {best} "
+            f"(RMS {errs[best].rms * UM:.3f} um, max {errs[best].max * UM:.3f} um)"
+        )
+    return title + "\n" + table(header, rows, align="l" + "r" * (len(header) - 1), sep="  ") + "\n" + "\n".join(lines)
 
 
 def format_linear_vs_nonlinear(study) -> str:

@@ -170,11 +170,14 @@ def clearance_error(phi, pairs) -> Error:
     )
 
 
-def method_errors(study: Study, reference: str = "nonlinear", like_for_like: bool = False) -> dict:
-    """{preset: Error} against the FEM (own-metric pairing, or ``min`` for all).
+def method_errors(study: Study, reference: str = "nonlinear", like_for_like: bool = False, flanks: str = "both") -> dict:
+    """{preset: Error} against the FEM (own-metric pairing, or ``min`` for all), over
+    ``flanks``: ``both``, or ``plus`` (the working flank j₊) alone.
 
     With ``like_for_like``, methods without ``min`` values (see :func:`analytic`) are left out.
     """
+    if flanks not in ("both", "plus"):
+        raise ValueError(f"flanks={flanks!r} is invalid: allowed are both, plus")
     fem = study.fem[reference]
     out = {}
     for name, r in study.methods.items():
@@ -185,7 +188,7 @@ def method_errors(study: Study, reference: str = "nonlinear", like_for_like: boo
         else:
             fp, fm = _fem_j(fem, OWN_FEM_METRIC[name])
             pairs = [(r.j_plus, fp), (r.j_minus, fm)]
-        out[name] = clearance_error(r.phi, pairs)
+        out[name] = clearance_error(r.phi, pairs if flanks == "both" else pairs[:1])
     return out
 
 
