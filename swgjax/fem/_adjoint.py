@@ -1,7 +1,7 @@
 """The converged FE state z*(design) as a differentiable function of the design.
 
-Forward: Newton with the sparse direct solver (:func:`swgjax.fem._solve.newton`), run on
-the host through ``jax.pure_callback``. Derivatives: never through the Newton loop. At
+Forward: Newton (:func:`swgjax.fem._solve.newton`), a JAX program whose sparse solves
+run on the host through ``jax.pure_callback`` (scipy only inside the callbacks). Derivatives: never through the Newton loop. At
 the converged state F(z*, p) = 0, so the tangent is
 
     ż = −(∂F/∂z)⁻¹ (∂F/∂p) ṗ,
@@ -24,17 +24,14 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ._mesh import check_jacobians, node_coordinates
-from ._solve import PERMUTATION, newton
-from ._system import residual, state, tangent
+from ._element import jacobian
+from ._mesh import node_coordinates
+from ._solve import PERMUTATION, ConvergenceError, Newton, _not_converged, newton, steps_of
+from ._system import State, element_state, residual, tangent
 
 INFO = ("residual", "iterations", "scale")
 """The entries of the info vector of :func:`solution`: relative residual of the last
 Newton iterate, number of iterates, the support scale s."""
-
-
-def _design(treedef, leaves):
-    return jax.tree_util.tree_unflatten(treedef, [np.asarray(a) for a in leaves])
 
 
 class _Factorizations:
@@ -43,12 +40,12 @@ class _Factorizations:
     def __init__(self, size: int = 4):
         self.size, self.items = size, {}
 
-    def get(self, system, material, nonlinear, z, design):
-        key = (np.asarray(z).tobytes(), tuple(np.asarray(a).tobytes() for a in jax.tree_util.tree_leaves(design)))
+    def get(self, z, make):
+        key = np.asarray(z).tobytes()
         if key not in self.items:
             if len(self.items) >= self.size:
                 self.items.pop(next(iter(self.items)))
-            self.items[key] = spla.splu(tangent(state(z, design, system, material, nonlinear), system, material), permc_spec=PERMUTATION)
+            self.items[key] = make()
         return self.items[key]
 
 
@@ -56,21 +53,38 @@ class _Factorizations:
 def _solution_map(system, material, nonlinear: bool, steps: int, tol: float, max_iterations: int):
     """The custom-JVP function design ↦ (z*, info) of one static configuration."""
     factors = _Factorizations()
-    shapes = (jax.ShapeDtypeStruct((system.n,), jnp.float64), jax.ShapeDtypeStruct((len(INFO),), jnp.float64))
 
-    def host_solve(treedef, *leaves):
-        design = _design(treedef, leaves)
-        check_jacobians(node_coordinates(design, system.recipe, np), system.elements)
-        z, history, _ = newton(system, design, material, nonlinear, steps, tol, max_iterations)
-        return z, np.array([history[-1].residual, len(history), z[-1]])
+    def host_linear(trans, z, F, ke, mask, g, theta, b):  # scipy only: no JAX in a callback
+        z, F, ke, mask, g, theta, b = (np.asarray(a) for a in (z, F, ke, mask, g, theta, b))
 
-    def host_linear(treedef, trans, z, b, *leaves):
-        lu = factors.get(system, material, nonlinear, z, _design(treedef, leaves))
-        return lu.solve(np.asarray(b), trans="T" if trans else "N")
+        def make():
+            return spla.splu(tangent(State(F, 0.0, mask, g, theta, ke), system, material), permc_spec=PERMUTATION)
+
+        return factors.get(z, make).solve(b, trans="T" if trans else "N")
+
+    def check(converged, residual, scale):
+        converged, residual, scale = (np.asarray(a) for a in (converged, residual, scale))
+        if not converged:
+            history = steps_of(Newton(None, residual, scale, converged))
+            raise ConvergenceError(_not_converged(tol, max_iterations, history), history)
+
+    def check_mesh(det_min):
+        det_min = float(np.asarray(det_min))
+        if not det_min > 0:
+            raise ValueError(
+                f"the design's FE mesh has a non-positive Jacobian det J = {det_min:.3e} mm^2: "
+                "allowed is det J > 0 (check the tooth geometry)"
+            )
 
     def primal(design):
-        leaves, treedef = jax.tree_util.tree_flatten(design)
-        return jax.pure_callback(functools.partial(host_solve, treedef), shapes, *leaves, vmap_method="sequential")
+        X = node_coordinates(design, system.recipe)
+        jax.debug.callback(check_mesh, jnp.min(jax.vmap(lambda Xe: jnp.linalg.det(jacobian(Xe)))(X[system.elements])))
+        out = newton(design, system, material, nonlinear, steps, tol, max_iterations)
+        jax.debug.callback(check, out.converged, out.residual, out.scale)
+        done = jnp.isfinite(out.residual)
+        last = jnp.max(jnp.where(done, jnp.arange(out.residual.size).reshape(out.residual.shape), -1))
+        info = jnp.stack([out.residual.ravel()[last], jnp.sum(done).astype(out.z.dtype), out.z[-1]])
+        return out.z, info
 
     @jax.custom_jvp
     def solution(design):
@@ -80,21 +94,21 @@ def _solution_map(system, material, nonlinear: bool, steps: int, tol: float, max
     def solution_jvp(primals, tangents):
         (design,), (d_design,) = primals, tangents
         z, info = primal(design)
-        leaves, treedef = jax.tree_util.tree_flatten(design)
+        F, _, mask, g, theta, ke = element_state(z, design, system, material, nonlinear, 1.0)
 
-        def F(z_, design_):
+        def residual_of(z_, design_):
             return residual(z_, design_, system, material, nonlinear)
 
-        rhs = jax.jvp(lambda p: F(z, p), (design,), (d_design,))[1]
+        rhs = jax.jvp(lambda p: residual_of(z, p), (design,), (d_design,))[1]
 
         def matvec(v):
-            return jax.jvp(lambda z_: F(z_, design), (z,), (v,))[1]
+            return jax.jvp(lambda z_: residual_of(z_, design), (z,), (v,))[1]
 
         def linear(trans):
             def solve(_, b):
+                fn = functools.partial(host_linear, trans)
                 out = jax.ShapeDtypeStruct(b.shape, b.dtype)
-                fn = functools.partial(host_linear, treedef, trans)
-                return jax.pure_callback(fn, out, z, b, *leaves, vmap_method="sequential")
+                return jax.pure_callback(fn, out, z, F, ke, mask, g, theta, b, vmap_method="sequential")
 
             return solve
 
@@ -108,6 +122,7 @@ def solution(design, system, material, nonlinear: bool, steps: int = 2, tol: flo
     """(z* (2N + 1,), info (3,)) of ``design`` (may be traced); see :data:`INFO`.
 
     Differentiable with respect to every real field of the design by the adjoint method
-    (module docstring). Non-convergence raises :class:`ConvergenceError` from the host.
+    (module docstring). Non-convergence raises :class:`ConvergenceError` from the host
+    (under ``jit`` wrapped by JAX's runtime error, whose message names it).
     """
     return _solution_map(system, material, nonlinear, steps, float(tol), max_iterations)(design)

@@ -16,16 +16,18 @@ after the first step.
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Callable, NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import scipy.sparse.linalg as spla
 
 from .._units import integer, number
 from ._mesh import node_coordinates
-from ._system import PATCH_HALF_WIDTH, State, check_support, fe_system, free_rows, state, tangent, to_global
+from ._system import PATCH_HALF_WIDTH, State, check_support, element_state, fe_system, tangent, to_global
 
 
 PERMUTATION = "MMD_AT_PLUS_A"
@@ -60,7 +62,7 @@ class Solution(NamedTuple):
 
     u: np.ndarray  # (N, 2) displacements in S_w, mm
     nonlinear: bool
-    history: tuple  # tuple[Step, ...]; the linear solve has one entry
+    history: tuple  # tuple[Step, ...]; the linear solve has two (its step, one refinement)
     timings: dict  # seconds: "assembly", "solve", "total"
     support: str  # "rollers" or "surface"
     scale: float  # s: the prescribed inner-surface values are s·w(Θ) (1 for surface)
@@ -138,45 +140,105 @@ def _solve(mesh, design, material, support, patch_half_width, nonlinear, steps, 
     support = check_support(design, support)
     t0 = time.perf_counter()
     system = fe_system(mesh, support, patch_half_width)
-    z, history, timings = newton(system, design, material, nonlinear, steps, tol, max_iterations, progress)
-    timings["total"] = time.perf_counter() - t0
+    name = "nonlinear" if nonlinear else "linear"
+    _report(progress, f"{name}: {len(mesh.elements)} elements, {system.n} unknowns, {support} support")
+    host = _HOST_SECONDS[0]
+    out = jax.block_until_ready(_program(design, system, material, nonlinear, steps, float(tol), max_iterations))
+    z, history, converged = np.asarray(out.z), steps_of(out), bool(out.converged)
+    for st in history:
+        _report(progress, f"{name}: load {st.load:.3f} iteration {st.iteration}: relative residual {st.residual:.3e}")
+    if not converged:
+        raise ConvergenceError(_not_converged(tol, max_iterations, history), history)
+    total = time.perf_counter() - t0
+    solve = _HOST_SECONDS[0] - host
+    timings = {"assembly": total - solve, "solve": solve, "total": total}
     return Solution(_displacements(system, design, z), nonlinear, history, timings, support, float(z[-1]), z)
 
 
-def newton(system, design, material, nonlinear: bool, steps: int, tol: float, max_iterations: int, progress=None):
-    """(z, history, timings) of Newton on F(z) = 0 for the :class:`System` ``system``.
+class Newton(NamedTuple):
+    """Outputs of :func:`newton`: the unknowns and the history as arrays."""
 
-    One step for the linear model (exact); ``steps`` load steps for the nonlinear one.
+    z: jax.Array  # (2N + 1,) last iterate
+    residual: jax.Array  # (steps, max_iterations + 1) ‖F_free‖/F_scale per iterate, NaN if not taken
+    scale: jax.Array  # (steps, max_iterations + 1) F_scale, N
+    converged: jax.Array  # () every load step reached ``tol``
+
+
+_HOST_SECONDS = [0.0]  # time spent in the host's sparse solves, for the timings report
+
+
+def _host_step(system, material, F, ke, mask, g, theta):
+    """The Newton step (∂F/∂z)⁻¹ F on the host: scipy only (no JAX inside a callback)."""
+    t = time.perf_counter()
+    F, ke, mask, g, theta = (np.asarray(a) for a in (F, ke, mask, g, theta))  # host copies
+    J = tangent(State(F, 0.0, mask, g, theta, ke), system, material)
+    out = spla.splu(J, permc_spec=PERMUTATION).solve(F)
+    _HOST_SECONDS[0] += time.perf_counter() - t
+    return out
+
+
+def newton(design, system, material, nonlinear: bool, steps: int, tol: float, max_iterations: int) -> Newton:
+    """Newton on F(z) = 0 for the :class:`System` ``system``, as a JAX program.
+
+    The residual and element tangents are computed in JAX; each step's sparse assembly and
+    SuperLU solve run on the host through a callback that uses no JAX (JAX inside a
+    callback can deadlock the CPU runtime). The nonlinear model takes ``steps`` load
+    steps, each a tangent predictor and then iterations until ‖F_free‖/F_scale ≤ ``tol``
+    (at most ``max_iterations``); the linear one its exact step and one step of iterative
+    refinement (the free ring between rollers is ill-conditioned: the refinement takes
+    the solution error from ≈ 1e-11 to round-off, which finite differences of the FE need).
     """
-    name = "nonlinear" if nonlinear else "linear"
-    _report(progress, f"{name}: {len(system.elements)} elements, {system.n} unknowns, {system.support} support")
-    z = np.zeros(system.n)
-    history: list[Step] = []
-    t_asm = t_sol = 0.0
-    for i in range(1, steps + 1):
-        load = i / steps
-        iteration = 0
-        while True:
-            ta = time.perf_counter()
-            st: State = state(z, design, system, material, nonlinear, load)
-            tb = time.perf_counter()
-            t_asm += tb - ta
-            if iteration > 0:
-                rel = float(np.linalg.norm(st.F[free_rows(st, system)])) / st.scale
-                history.append(Step(load, iteration - 1, rel, st.scale))
-                _report(progress, f"{name}: load {load:.3f} iteration {iteration - 1}: relative residual {rel:.3e}")
-                if rel <= tol or not nonlinear:
-                    break
-                if iteration > max_iterations:
-                    raise ConvergenceError(
-                        f"Newton did not reach the relative residual {tol:.1e} in {max_iterations} "
-                        f"iterations at load {load:.3f}",
-                        history,
-                    )
-            J = tangent(st, system, material)
-            tc = time.perf_counter()
-            t_asm += tc - tb
-            z = z - spla.splu(J, permc_spec=PERMUTATION).solve(st.F)
-            t_sol += time.perf_counter() - tc
-            iteration += 1
-    return z, tuple(history), {"assembly": t_asm, "solve": t_sol}
+    n, width = system.n, max_iterations + 1
+    prescribed = np.zeros(n, bool)
+    prescribed[system.symmetry] = True
+    prescribed[-1] = True
+
+    def evaluate(z, load):
+        F, scale, mask, g, theta, ke = element_state(z, design, system, material, nonlinear, load)
+        free = jnp.asarray(~prescribed).at[system.radial].set(mask == 0)
+        return (F, ke, mask, g, theta), jnp.linalg.norm(jnp.where(free, F, 0.0)) / scale, scale
+
+    def step(z, st):
+        out = jax.ShapeDtypeStruct((n,), z.dtype)
+        return z - jax.pure_callback(functools.partial(_host_step, system, material), out, *st, vmap_method="sequential")
+
+    def load_step(i, carry):
+        z, res, scl, ok = carry
+        load = (i + 1) / steps
+        z = step(z, evaluate(z, load)[0])  # the tangent predictor
+        st, rel, scale = evaluate(z, load)
+
+        def more(c):
+            return (c[2] > tol) & (c[1] < width - 1) if nonlinear else c[1] < 1
+
+        def iterate(c):
+            z, it, _, _, st, res_i, scl_i = c
+            z = step(z, st)
+            st, rel, scale = evaluate(z, load)
+            return z, it + 1, rel, scale, st, res_i.at[it + 1].set(rel), scl_i.at[it + 1].set(scale)
+
+        res_i = jnp.full(width, jnp.nan).at[0].set(rel)
+        scl_i = jnp.full(width, jnp.nan).at[0].set(scale)
+        z, _, rel, _, _, res_i, scl_i = jax.lax.while_loop(more, iterate, (z, 0, rel, scale, st, res_i, scl_i))
+        return z, res.at[i].set(res_i), scl.at[i].set(scl_i), ok & ((rel <= tol) | (not nonlinear))
+
+    init = (jnp.zeros(n), jnp.full((steps, width), jnp.nan), jnp.full((steps, width), jnp.nan), jnp.asarray(True))
+    return Newton(*jax.lax.fori_loop(0, steps, load_step, init))
+
+
+_program = jax.jit(newton, static_argnums=(1, 2, 3, 4, 5, 6))
+
+
+def steps_of(out: Newton) -> tuple:
+    """The :class:`Step` history of a concrete :class:`Newton` output."""
+    res, scl = np.asarray(out.residual), np.asarray(out.scale)
+    steps = len(res)
+    return tuple(
+        Step((i + 1) / steps, k, float(res[i, k]), float(scl[i, k]))
+        for i in range(steps) for k in range(res.shape[1]) if np.isfinite(res[i, k])
+    )
+
+
+def _not_converged(tol, max_iterations, history) -> str:
+    load = next((s.load for s in history if s.iteration == max_iterations and s.residual > tol), history[-1].load)
+    return f"Newton did not reach the relative residual {tol:.1e} in {max_iterations} iterations at load {load:.3f}"

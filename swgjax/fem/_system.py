@@ -181,7 +181,8 @@ class State(NamedTuple):
     ke: np.ndarray  # (E, 16, 16) element tangents ∂f_e/∂u_e
 
 
-def _state(z, design, system: System, material, nonlinear: bool, load):
+def element_state(z, design, system: System, material, nonlinear: bool, load):
+    """(F, F_scale, mask, g, Θ, k_e) at z, in JAX: what the sparse tangent needs (see :class:`State`)."""
     F, fe = _residual_and_forces(z, design, system, material, nonlinear, load)
     scale = jnp.linalg.norm(fe)  # F_scale: all element internal-force vectors stacked, N
     X = node_coordinates(design, system.recipe)
@@ -191,7 +192,7 @@ def _state(z, design, system: System, material, nonlinear: bool, load):
     return F, scale, mask, g, inner_angles(X, system), ke
 
 
-_compiled_state = jax.jit(_state, static_argnums=(2, 4))
+_compiled_state = jax.jit(element_state, static_argnums=(2, 4))
 
 
 def state(z, design, system: System, material, nonlinear: bool, load: float = 1.0) -> State:
@@ -228,12 +229,3 @@ def tangent(st: State, system: System, material) -> sp.csc_matrix:
     row = np.zeros(n2 + 1)
     row[system.gauge if system.gauge >= 0 else -1] = k
     return sp.vstack([sp.hstack([A, sp.csr_matrix(col[:, None])]), sp.csr_matrix(row[None, :])], format="csc")
-
-
-def free_rows(st: State, system: System) -> np.ndarray:
-    """Boolean (2N + 1,) of the force rows (the unknowns that are not prescribed)."""
-    prescribed = np.zeros(system.n, bool)
-    prescribed[system.radial] = st.mask > 0
-    prescribed[system.symmetry] = True
-    prescribed[-1] = True
-    return ~prescribed
