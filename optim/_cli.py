@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,7 @@ def register(subparsers) -> None:
     p.add_argument("--steps", type=int, metavar="N", help="override [optimizer] steps")
     p.add_argument("--starts", type=int, metavar="S", help="override [optimizer] starts (multi-start, vmapped)")
     p.add_argument("--seed", type=int, metavar="K", help="override [optimizer] seed")
+    p.add_argument("--fidelity", help="override [optimizer] fidelity: analytic, or fem (then an FE stage of the [fem] table)")
     cli.add_out_argument(p, ARTIFACTS)
     cli.add_json_argument(p, "initial/final design and objective and the history")
     cli.add_plot_argument(p, "j+ and j- before/after and the convergence history")
@@ -55,7 +57,8 @@ def register(subparsers) -> None:
 def _config(args):
     design = cli.design_from_args(args)
     config = load_config(cli.input_file(args.config, "--config"), design) if args.config else config_from_dict({}, design)
-    overrides = {k: getattr(args, a) for k, a in (("name", "optimizer"), ("steps", "steps"), ("starts", "starts"), ("seed", "seed"))}
+    keys = (("name", "optimizer"), ("steps", "steps"), ("starts", "starts"), ("seed", "seed"), ("fidelity", "fidelity"))
+    overrides = {k: getattr(args, a) for k, a in keys}
     overrides = {k: v for k, v in overrides.items() if v is not None}
     return config._replace(settings=dataclasses.replace(config.settings, **overrides)) if overrides else config
 
@@ -97,17 +100,52 @@ def format_teeth(before: Verification, after: Verification) -> str:
     return cli.table(["phi[deg]", "j+ before[um]", "j+ after[um]", "j- before[um]", "j- after[um]"], rows)
 
 
+def format_check(stages, zone_deg: float) -> str:
+    """The final FE check of every stage's optimum, one row each (clearances in µm)."""
+    rows = [
+        [f"{s.name} optimum", str(s.check.interfering_teeth), f"{s.check.min_plus:.3f}", f"{s.check.min_minus:.3f}", str(s.check.within_5um), f"{s.check.spread(zone_deg):.3f}"]
+        for s in stages
+    ]
+    return cli.table(["design", "interfering teeth", "min j+[um]", "min j-[um]", "engaged 0<=j+<=5um", f"spread j+ (phi<={zone_deg:g}deg)[um]"], rows)
+
+
+def _history(h: dict) -> dict:
+    return {
+        "objective": cli.json_list(h["objective"]),
+        "grad_norm": cli.json_list(h["grad_norm"]),
+        "params": {name: cli.json_list(v) for name, v in h["params"].items()},
+    }
+
+
+def _stage_json(s) -> dict:
+    t = s.teeth
+    out = {
+        "name": s.name,
+        "model": s.model,
+        "seconds": s.seconds,
+        "steps": s.result.steps,
+        "reason": s.result.reason,
+        "initial": {"design": swgjax.design_to_dict(s.result.initial_design), "objective": s.result.initial_objective},
+        "final": {"design": swgjax.design_to_dict(s.result.design), "objective": s.result.objective, "terms": s.result.terms},
+        "history": _history(s.result.history),
+        "teeth": {name: cli.json_list(getattr(t, name)) for name in t._fields},
+    }
+    if s.check is not None:
+        b = s.check.backlash
+        out["check"] = {"phi": cli.json_list(b.phi), "j_plus": cli.json_list(b.j_plus * swgjax.UM, b.engaged_plus), "j_minus": cli.json_list(b.j_minus * swgjax.UM, b.engaged_minus)}
+    return out
+
+
 def to_json(result: Result) -> dict:
-    """The ``--json`` payload; design keys are those of the design TOML format."""
+    """The ``--json`` payload; design keys are those of the design TOML format; per-tooth
+    clearances of the stages in µm (``teeth``: the stage's model, unmasked; ``check``: the
+    final FE check, fine mesh, min metric, null where not engaged)."""
     h = result.history
     return {
         "initial": {"design": swgjax.design_to_dict(result.initial_design), "objective": result.initial_objective},
         "final": {"design": swgjax.design_to_dict(result.design), "objective": result.objective},
-        "history": {
-            "objective": cli.json_list(h["objective"]),
-            "grad_norm": cli.json_list(h["grad_norm"]),
-            "params": {name: cli.json_list(v) for name, v in h["params"].items()},
-        },
+        "history": _history(h),
+        "stages": [_stage_json(s) for s in result.stages],
     }
 
 
@@ -134,16 +172,22 @@ def run(args) -> int:
         cli.input_file(args.config, "--config")
     config = _config(args)
     progress = cli.Progress("optimize", args.quiet)
-    result = optimize(*config, progress=progress)
+    try:
+        result = optimize(*config, progress=progress)
+    except swgjax.fem.ConvergenceError as e:
+        print(f"swgjax optimize: error: {e}", file=sys.stderr)
+        return 1
     progress("verifying the start and the result by the hard min metric (256 flank samples) ...")
     before, after = verify(result.initial_design), verify(result.design)
     print(format_design(result))
     print()
     print(format_terms(result))
     print()
+    for stage in result.stages:
+        name = "lbfgs" if stage.name == "fem" else config.settings.name
+        print(f"{stage.name} stage, {stage.model}: {name} {stage.result.steps} steps, stopped by {stage.result.reason}, {stage.seconds:.1f} s")
     print(
-        f"{config.settings.name}: {result.steps} steps, stopped by {result.reason}; projected gradient norm "
-        f"{result.projected_grad_norm:.3e}; active bounds: "
+        f"projected gradient norm {result.projected_grad_norm:.3e}; active bounds: "
         + (", ".join(f"{k} ({v})" for k, v in result.active_bounds.items()) or "none")
     )
     if len(result.runs.objective) > 1:
@@ -158,6 +202,9 @@ def run(args) -> int:
     print(format_verification("before", before))
     print(format_verification("after ", after))
     print(format_teeth(before, after))
+    if config.settings.fidelity == "fem":
+        print(f"\nfinal FE check (nonlinear, roller-supported, {config.fem.final_resolution} mesh, min metric):")
+        print(format_check(result.stages, config.objective.zone_deg))
     if args.validate:
         progress("FEM validation of the result (linear FEM, default mesh) ...")
         print(validate(result.design))

@@ -31,6 +31,14 @@ Example (every table and key is optional; the values shown are the defaults)::
     rtol = 1e-12
     starts = 1
     seed = 0
+    fidelity = "analytic"   # or "fem": then the FE stage of the [fem] table
+
+    [fem]                   # the FE stage (fidelity = "fem"), see docs/optim.md
+    resolution = "default"  # mesh of the FE objective: coarse, default, fine
+    final_resolution = "fine"  # mesh of the final FE check of both optima
+    steps = 40              # L-BFGS steps of the FE stage
+    rtol = 1e-9
+    max_iterations = 20     # Newton iterations per load step
 """
 
 from __future__ import annotations
@@ -42,18 +50,21 @@ import swgjax
 
 from ._driver import Settings
 from ._objective import Objective
+from ._optimize import FESettings
 from ._space import DEFAULT_BOUNDS, Space, make_space
 
-_TABLES = ("variables", "backlash", "objective", "optimizer")
+_TABLES = ("variables", "backlash", "objective", "optimizer", "fem")
 _MOVED = ("method", "flank_samples", "tau")  # [objective] keys that moved to [backlash]
 
 
 class Config(NamedTuple):
-    """A parsed study: the space over a base design, the objective and the optimizer."""
+    """A parsed study: the space over a base design, the objective, the optimizer and
+    the FE stage (``optimize(*config)`` runs it)."""
 
     space: Space
     objective: Objective
     settings: Settings
+    fem: FESettings = FESettings()
 
 
 def _fields(cls, values: dict, table: str, hidden=()) -> dict:
@@ -96,7 +107,8 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
     objective = _fields(Objective, objective, "objective", hidden=("options",))
     objective = Objective(**objective, options=backlash_options(values.get("backlash", {})))
     settings = Settings(**_fields(Settings, dict(values.get("optimizer", {})), "optimizer"))
-    return Config(space, objective, settings)
+    fem = FESettings(**_fields(FESettings, dict(values.get("fem", {})), "fem"))
+    return Config(space, objective, settings, fem)
 
 
 def load_config(path, design: swgjax.Design | None = None) -> Config:

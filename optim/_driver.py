@@ -39,6 +39,7 @@ import optax
 import swgjax
 
 OPTIMIZERS = ("lbfgs", "adam")
+FIDELITIES = ("analytic", "fem")
 REASONS = ("running", "gradient norm", "relative change", "max steps")
 
 
@@ -54,6 +55,9 @@ class Settings:
         starts: number of starts (1 = only the given design; more are drawn uniformly
             inside the bounds from ``seed``, and the best run is returned).
         seed: PRNG seed of the extra starts.
+        fidelity: ``"analytic"`` (the study on the analytic clearances) or ``"fem"`` (then
+            an L-BFGS stage on the FE clearances from the analytic optimum, see
+            :class:`optim.FESettings`).
     """
 
     name: str = "lbfgs"
@@ -63,10 +67,13 @@ class Settings:
     rtol: float = 1e-12
     starts: int = 1
     seed: int = 0
+    fidelity: str = "analytic"
 
     def __post_init__(self):
         if self.name not in OPTIMIZERS:
             raise ValueError(f"optimizer={self.name!r} is invalid: allowed are " + ", ".join(OPTIMIZERS))
+        if self.fidelity not in FIDELITIES:
+            raise ValueError(f"fidelity={self.fidelity!r} is invalid: allowed are " + ", ".join(FIDELITIES))
         for key in ("steps", "starts", "seed"):
             swgjax.check_integer(key, getattr(self, key), 0 if key == "seed" else 1)
         for key in ("gtol", "rtol"):
@@ -177,12 +184,16 @@ class Trace(NamedTuple):
     u: np.ndarray  # (k, S, n) the iterates after step i
 
 
-def run(fun: Callable, u0, args, settings: Settings, progress: Callable[[str], None] | None = None) -> tuple[State, Any, Trace]:
+def run(
+    fun: Callable, u0, args, settings: Settings, progress: Callable[[str], None] | None = None, monitor: Callable[[State], str] | None = None
+) -> tuple[State, Any, Trace]:
     """Minimize ``fun(·, args)`` from the starts ``u0`` (S, n) until every start has stopped.
 
     Returns the final state, the aux of ``fun`` at the starts and the history.
     ``progress(message)``, if given, gets a line before the first :func:`evaluate` and
-    :func:`step` (which compile), then a line after the first step and about one a second.
+    :func:`step` (which compile), then a line after the first step and about one a second;
+    with ``monitor`` a line after every step instead, with ``monitor(state)`` (a text) and
+    the step's wall time in seconds.
     """
     say = progress or (lambda message: None)
     say("compiling the objective and its gradient (on the first run of a configuration) ...")
@@ -191,15 +202,20 @@ def run(fun: Callable, u0, args, settings: Settings, progress: Callable[[str], N
     objective, grad_norm, iterates = [], [], []
     last = -math.inf
     for _ in range(settings.steps):
+        start = time.perf_counter()
         state = step(fun, settings.name, state, args, limits)
         value, grad, reason = (np.asarray(a) for a in (state.value, state.grad, state.reason))
+        seconds = time.perf_counter() - start
         objective.append(value)
         grad_norm.append(np.linalg.norm(grad, axis=-1))
         iterates.append(np.asarray(state.u))
         done = bool(np.all(reason > 0))
-        if done or time.perf_counter() - last >= 1.0:
+        line = f"{settings.name} step {len(objective)}: objective {np.min(value):.8g}, max gradient norm {np.max(grad_norm[-1]):.2e}"
+        if monitor is not None:
+            say(f"{line}, {monitor(state)}, {seconds:.1f} s")
+        elif done or time.perf_counter() - last >= 1.0:
             last = time.perf_counter()
-            say(f"{settings.name} step {len(objective)}: objective {np.min(value):.8g}, max gradient norm {np.max(grad_norm[-1]):.2e}")
+            say(line)
         if done:
             break
     return state, aux, Trace(np.array(objective), np.array(grad_norm), np.array(iterates))

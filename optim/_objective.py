@@ -29,7 +29,7 @@ import numpy as np
 
 import swgjax
 
-from ._teeth import UM, Teeth, teeth
+from ._teeth import UM, Teeth, clearances
 
 TERMS = ("uniformity", "interference", "engagement", "mean", "play", "stress", "contact")
 DEFAULT_WEIGHTS = {"uniformity": 1.0, "interference": 10.0, "engagement": 1.0, "contact": 1.0}
@@ -112,9 +112,13 @@ def rim_stress(design, objective: Objective, samples: int = 181):
     return jax.nn.logsumexp(sigma)  # within log(samples) MPa above the sampled max
 
 
-def _terms_from_teeth(t: Teeth, zone, objective: Objective, design):
-    """{term: value} for every term with a nonzero weight."""
+def teeth_terms(t: Teeth, design, objective: Objective = Objective()) -> dict:
+    """{term: value} for every term with a nonzero weight, from the clearances ``t`` (µm)
+    of ``design`` at ``swgjax.tooth_angles(design)``, whatever model computed them (the
+    analytic backlash or the FE model); the terms that are not clearances (``stress``)
+    are analytic functions of ``design``."""
     o = objective
+    zone = jnp.asarray(zone_mask(design, o.zone_deg))
     eps, delta = o.softness * UM, o.engage_width * UM
     overlap = jnp.minimum(t.overlap_plus, t.overlap_minus)
     engaged = smooth_step(overlap / delta)
@@ -147,14 +151,14 @@ def _terms_from_teeth(t: Teeth, zone, objective: Objective, design):
     return out
 
 
-def objective_terms(design, objective: Objective = Objective()) -> dict:
+def objective_terms(design, objective: Objective = Objective(), fem=None) -> dict:
     """{term: value} of ``design`` for the terms with nonzero weight (µm-based units).
 
-    ``design`` may be traced; the tooth angles are those of ``swgjax.tooth_angles``.
+    The clearances are the analytic ones of ``objective.options`` or, with ``fem`` (a
+    :class:`swgjax.fem.Options`), those of the FE model (:func:`optim.clearances`). ``design``
+    may be traced; the tooth angles are those of ``swgjax.tooth_angles``.
     """
-    phi = swgjax.tooth_angles(design)
-    t = teeth(design, phi, objective.options)
-    return _terms_from_teeth(t, jnp.asarray(zone_mask(design, objective.zone_deg)), objective, design)
+    return teeth_terms(clearances(design, objective.options, fem), design, objective)
 
 
 def total(terms: dict, objective: Objective):
@@ -163,6 +167,7 @@ def total(terms: dict, objective: Objective):
     return sum(weights[name] * value for name, value in terms.items())
 
 
-def objective_value(design, objective: Objective = Objective()):
-    """The scalar objective Σ weight·term of ``design`` (differentiable)."""
-    return total(objective_terms(design, objective), objective)
+def objective_value(design, objective: Objective = Objective(), fem=None):
+    """The scalar objective Σ weight·term of ``design`` (differentiable; ``fem`` as in
+    :func:`objective_terms`)."""
+    return total(objective_terms(design, objective, fem), objective)

@@ -1,17 +1,58 @@
-"""``optimize``: the design study end to end (space → objective → driver → result)."""
+"""``optimize``: the design study end to end (space → objective → driver → result).
+
+With ``fidelity = "fem"`` the study has two stages on the same objective terms, variables
+and bounds: the analytic optimum, then L-BFGS on the clearances of the nonlinear,
+roller-supported FE model (:func:`swgjax.fem.backlash`) started from it; both optima are
+then checked by the FE model on the final mesh (``min`` metric).
+"""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
+import time
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+import swgjax
+
 from ._driver import REASONS, Settings, evaluate, run
-from ._objective import Objective, objective_terms, total
-from ._result import Result, Runs, optimality
+from ._objective import Objective, teeth_terms, total
+from ._result import Result, Runs, Stage, optimality
 from ._space import Space
+from ._teeth import Teeth, clearances, fe_options
+from ._verify import fe_verify
+
+
+@dataclasses.dataclass(frozen=True)
+class FESettings:
+    """The FE stage of ``fidelity = "fem"`` (the ``[fem]`` table of a study config).
+
+    Attributes:
+        resolution: mesh of the FE objective (``coarse``, ``default``, ``fine``).
+        final_resolution: mesh of the final FE check of both optima (``min`` metric).
+        steps: L-BFGS steps of the FE stage (each a few seconds at the default mesh).
+        rtol: its relative-change tolerance (the gradient tolerance is ``[optimizer] gtol``).
+        max_iterations: Newton iterations per load step before ``ConvergenceError``.
+    """
+
+    resolution: str = "default"
+    final_resolution: str = "fine"
+    steps: int = 40
+    rtol: float = 1e-9
+    max_iterations: int = 20
+
+    def __post_init__(self):
+        levels = tuple(swgjax.fem.LEVELS)
+        for key in ("resolution", "final_resolution"):
+            if getattr(self, key) not in levels:
+                raise ValueError(f"[fem] {key}={getattr(self, key)!r} is invalid: allowed are " + ", ".join(levels))
+        for key in ("steps", "max_iterations"):
+            swgjax.check_integer(key, getattr(self, key), 1)
+        swgjax.check_number("rtol", self.rtol, low=0.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -19,14 +60,21 @@ class Loss:
     """f(u; space) = the objective of the design at x = space.to_box(u), with its terms.
 
     A hashable function of the unconstrained variables u (n,) and of the space (data): the
-    static part of the optimizer's compiled code, equal for equal objectives.
+    static part of the optimizer's compiled code, equal for equal objectives. With ``fem``
+    (a :class:`swgjax.fem.Options`) the clearances are those of the FE model.
     """
 
     objective: Objective
+    fem: swgjax.fem.Options | None = None
+
+    def clearances(self, u, space: Space) -> Teeth:
+        """The unmasked clearances (µm) of the design at u."""
+        return clearances(space.design(space.to_box(u)), self.objective.options, self.fem)
 
     def __call__(self, u, space: Space):
-        terms = objective_terms(space.design(space.to_box(u)), self.objective)
-        return total(terms, self.objective), terms
+        t = self.clearances(u, space)
+        terms = teeth_terms(t, space.design(space.to_box(u)), self.objective)
+        return total(terms, self.objective), (terms, t)
 
 
 def starts(space: Space, settings: Settings, x0) -> np.ndarray:
@@ -51,22 +99,82 @@ def _box_slope(space: Space, u):
     return jax.jvp(space.to_box, (u,), (jnp.ones_like(u),))[1]
 
 
-def optimize(space: Space, objective: Objective = Objective(), settings: Settings = Settings(), *, x0=None, start_points=None, progress=None) -> Result:
+def optimize(
+    space: Space, objective: Objective = Objective(), settings: Settings = Settings(), fem: FESettings = FESettings(), *, x0=None, start_points=None, progress=None
+) -> Result:
     """Minimize ``objective`` over ``space`` from ``x0`` (default: the base design's values).
 
     ``x0`` and ``start_points`` are in library units (as :attr:`Space.lower`). With
     ``settings.starts`` > 1 the extra starts are drawn inside the bounds and all run
     together (vmapped); ``start_points`` (S, n) gives them explicitly instead. The best
-    run is returned, and every run is kept in ``Result.runs``. ``progress(message)``, if
-    given, receives status lines (compilation, steps).
+    run is returned, and every run is kept in ``Result.runs``. With
+    ``settings.fidelity == "fem"`` the FE stage (``fem``, module docstring) follows and its
+    result is returned; ``Result.stages`` holds every stage. ``progress(message)``, if
+    given, receives status lines (compilation, steps; one per FE step).
     """
     if progress is not None and not callable(progress):
         raise TypeError(f"progress={progress!r} is invalid: allowed is None or a function of one message string")
+    say = progress or (lambda message: None)
     x0 = space.values(space.base) if x0 is None else np.asarray(x0, dtype=float)
     first = starts(space, settings, x0) if start_points is None else np.asarray(start_points, dtype=float)
-    data, fun = as_data(space), Loss(objective)
-    state, initial_terms, trace = run(fun, space.from_box(first), data, settings, progress)
-    _, _, final_terms = evaluate(fun, state.u, data)  # the executable of the first evaluation
+    start = time.perf_counter()
+    result, t, u = _minimize(space, Loss(objective), settings, first, space.from_box(first), progress)
+    stages = [Stage("analytic", objective.options.method, result, time.perf_counter() - start, t)]
+    if settings.fidelity == "fem":
+        fe = fe_options(objective.options, resolution=fem.resolution, max_iterations=fem.max_iterations)
+        say(f"FE stage: L-BFGS on the {_model(fe, space.base)} clearances from the analytic optimum ...")
+        start = time.perf_counter()
+        lbfgs = dataclasses.replace(settings, name="lbfgs", steps=fem.steps, rtol=fem.rtol, starts=1)
+        with newton_errors():
+            swgjax.fem.backlash(result.design, fe)  # meshes the topology and checks the start for the FE model
+            fe_result, fe_t, _ = _minimize(space, Loss(objective, fe), lbfgs, result.x[None], u[None], progress, worst_clearance)
+        stages.append(Stage("fem", _model(fe, space.base), fe_result, time.perf_counter() - start, fe_t))
+        say(f"final FE check of both optima ({fem.final_resolution} mesh, min metric) ...")
+        stages = [dataclasses.replace(s, check=fe_verify(s.result.design, fem.final_resolution)) for s in stages]
+    return dataclasses.replace(stages[-1].result, stages=tuple(stages))
+
+
+@contextlib.contextmanager
+def newton_errors():
+    """Re-raise a Newton failure inside a host callback as :class:`swgjax.fem.ConvergenceError`
+    (JAX reports it as a JaxRuntimeError with the callback's traceback)."""
+    try:
+        yield
+    except jax.errors.JaxRuntimeError as e:
+        marker = "ConvergenceError: "
+        if marker not in str(e):
+            raise
+        raise swgjax.fem.ConvergenceError("FE stage: " + str(e).split(marker, 1)[1].strip(), ()) from None
+
+
+def _model(fe, design) -> str:
+    """A description of the FE clearances of ``fe`` (:class:`swgjax.fem.Options`) of ``design``."""
+    kind = "nonlinear" if fe.nonlinear else "linear"
+    support = fe.support or swgjax.fem.default_support(design)
+    return f"FE ({kind}, {support} support, {fe.resolution} mesh, {fe.metric})"
+
+
+@functools.partial(jax.jit, static_argnames="fun")
+def _clearances(fun: Loss, u, space: Space) -> Teeth:
+    return fun.clearances(u, space)
+
+
+def worst_clearance(fun: Loss, state, space: Space) -> str:
+    """The smallest clearance of an engaged flank (either) at the state's first start, µm."""
+    t = _clearances(fun, state.u[0], space)
+    j = np.concatenate([np.asarray(t.j_plus)[np.asarray(t.overlap_plus) >= 0], np.asarray(t.j_minus)[np.asarray(t.overlap_minus) >= 0]])
+    return f"worst clearance {np.min(j):.4f} um" if j.size else "no engaged flank"
+
+
+def _minimize(space: Space, fun: Loss, settings: Settings, first, u0, progress, monitor=None) -> tuple[Result, Teeth, np.ndarray]:
+    """One stage: the driver from the starts ``first`` (S, n; u0 = their unconstrained
+    variables, exact also at a saturated bound); the result, the clearances (µm, numpy)
+    and u of the best start at its end. ``monitor(fun, state, data)`` gives the text of a
+    progress line after every step (:func:`optim.run`)."""
+    data = as_data(space)
+    watch = None if monitor is None else (lambda state: monitor(fun, state, data))
+    state, (initial_terms, _), trace = run(fun, u0, data, settings, progress, watch)
+    _, _, (final_terms, final_teeth) = evaluate(fun, state.u, data)  # the executable of the first evaluation
     values, grads = np.asarray(state.value), np.asarray(state.grad)  # f and ∇_u f at state.u
     values = np.where(np.isfinite(values), values, np.inf)
     best = int(np.argmin(values))
@@ -81,7 +189,7 @@ def optimize(space: Space, objective: Objective = Objective(), settings: Setting
         space=space,
         initial_x=first[0],
         x=x_all[best],
-        initial_objective=float(total(initial_terms, objective)),
+        initial_objective=float(total(initial_terms, fun.objective)),
         objective=float(values[best]),
         initial_terms=initial_terms,
         terms={n: float(v[best]) for n, v in final_terms.items()},
@@ -97,4 +205,4 @@ def optimize(space: Space, objective: Objective = Objective(), settings: Setting
         active_bounds=active,
         runs=Runs(first, x_all, values, np.asarray(state.step), tuple(REASONS[int(r)] for r in np.asarray(state.reason))),
         best=best,
-    )
+    ), Teeth(*(np.asarray(a)[best] for a in final_teeth)), u[best]

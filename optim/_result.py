@@ -9,6 +9,8 @@ import numpy as np
 import swgjax
 
 from ._space import Space
+from ._teeth import Teeth
+from ._verify import Verification
 
 ACTIVE_TOL = 1e-4
 """A variable is at a bound when within this fraction of the box width of it."""
@@ -23,6 +25,30 @@ class Runs:
     objective: np.ndarray  # (S,) final objective
     steps: np.ndarray  # (S,) steps taken
     reason: tuple[str, ...]  # why each start stopped
+
+
+@dataclasses.dataclass(frozen=True)
+class Stage:
+    """One stage of a study (``analytic``, then ``fem`` with ``fidelity = "fem"``).
+
+    Attributes:
+        name: ``"analytic"`` or ``"fem"``.
+        model: the clearances of its objective (``arclength:softmin``, ``FE (...)``).
+        result: this stage alone: its start (the previous stage's optimum), its optimum,
+            terms and history.
+        seconds: wall time of the stage, s (compilation included).
+        teeth: per-tooth clearances of its model at its optimum, µm (numpy, unmasked:
+            engaged where the overlap is ≥ 0).
+        check: the final FE check of its optimum (:func:`optim.fe_verify`), with
+            ``fidelity = "fem"``; else None.
+    """
+
+    name: str
+    model: str
+    result: Result
+    seconds: float
+    teeth: Teeth
+    check: Verification | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,6 +71,7 @@ class Result:
         active_bounds: {name: "lower" | "upper"} for variables at a bound.
         runs: all starts.
         best: index of the best start in ``runs``.
+        stages: every stage of the study, this one last (empty for a stage itself).
     """
 
     space: Space
@@ -62,6 +89,7 @@ class Result:
     active_bounds: dict
     runs: Runs
     best: int
+    stages: tuple[Stage, ...] = ()
 
     @property
     def initial_design(self) -> swgjax.Design:

@@ -1,4 +1,5 @@
-"""Hard verification of a design: the ``min`` metric with dense flank sampling, no smoothing."""
+"""Hard verification of a design: the ``min`` metric with dense flank sampling, no smoothing,
+by the analytic backlash (:func:`verify`) or the nonlinear FE model (:func:`fe_verify`)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from ._teeth import UM
 class Verification(NamedTuple):
     """Interference and near-contact figures of one design (clearances in µm)."""
 
-    backlash: swgjax.Backlash  # per tooth, numpy (mm)
+    backlash: swgjax.Backlash | swgjax.fem.FEBacklash  # per tooth, numpy (mm)
     engaged: int  # teeth with both flanks engaged
     interfering_plus: int  # engaged teeth with j₊ < −1e-9 mm
     interfering_minus: int  # the same for j₋
@@ -27,6 +28,19 @@ class Verification(NamedTuple):
     def interference_free(self) -> bool:
         return self.interfering_plus == 0 and self.interfering_minus == 0
 
+    @property
+    def interfering_teeth(self) -> int:
+        """Engaged teeth with j < −1e-9 mm on either flank."""
+        b = self.backlash
+        bad = (b.engaged_plus & (b.j_plus < -swgjax.CONTACT_TOL)) | (b.engaged_minus & (b.j_minus < -swgjax.CONTACT_TOL))
+        return int(np.sum(bad))
+
+    def spread(self, zone_deg: float) -> float:
+        """max − min of j₊ over the engaged teeth with φ ≤ zone_deg (the working flank), µm."""
+        b = self.backlash
+        zone = b.engaged_plus & (b.phi <= np.radians(zone_deg) + 1e-12)
+        return float(np.ptp(b.j_plus[zone])) * UM if zone.any() else float("nan")
+
 
 VERIFY_OPTIONS = swgjax.Options("arclength:min", flank_samples=256)
 """The hard verification: the exact arc-length positioning, the ``min`` metric, dense samples."""
@@ -34,11 +48,20 @@ VERIFY_OPTIONS = swgjax.Options("arclength:min", flank_samples=256)
 
 def verify(design, options: swgjax.Options = VERIFY_OPTIONS) -> Verification:
     """Per-tooth backlash of ``design`` by ``options`` (hard minimum) and its summary."""
-    b = swgjax.backlash(design, options=options)
-    b = swgjax.Backlash(*(np.asarray(x) for x in b))
+    return _summary(swgjax.backlash(design, options=options), design)
+
+
+def fe_verify(design, resolution: str = "fine") -> Verification:
+    """The same by the nonlinear, roller-supported FE model (``min`` metric) on the mesh
+    ``resolution``; a Newton solve that does not converge raises ConvergenceError."""
+    return _summary(swgjax.fem.backlash(design, swgjax.fem.Options(resolution=resolution, metric="min")), design)
+
+
+def _summary(b, design) -> Verification:
+    b = type(b)(*(np.asarray(x) for x in b))
     for j, engaged in ((b.j_plus, b.engaged_plus), (b.j_minus, b.engaged_minus)):
         if np.any(engaged & ~np.isfinite(j)):
-            raise FloatingPointError(f"swgjax.backlash returned NaN for an engaged flank of {design}")
+            raise FloatingPointError(f"the backlash is NaN for an engaged flank of {design}")
     plus = swgjax.flank_summary(b.phi, b.j_plus, b.engaged_plus)
     minus = swgjax.flank_summary(b.phi, b.j_minus, b.engaged_minus)
     return Verification(

@@ -142,7 +142,8 @@ def test_cli_writes_json_toml_and_plot(tmp_path, capsys):
     assert "[swgjax optimize] compiling the objective and its gradient" in captured.err
     assert "[swgjax optimize] lbfgs step 3:" in captured.err
     payload = json.loads(js.read_text())
-    assert set(payload) == {"initial", "final", "history"}
+    assert set(payload) == {"initial", "final", "history", "stages"}
+    assert [s["name"] for s in payload["stages"]] == ["analytic"] and len(payload["stages"][0]["history"]["objective"]) == 3
     assert set(payload["initial"]) == set(payload["final"]) == {"design", "objective"}
     assert list(payload["final"]["design"]) == list(swgjax.TOML_KEYS)
     assert len(payload["history"]["objective"]) == 3 and png.stat().st_size > 0
