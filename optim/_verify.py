@@ -12,10 +12,21 @@ import swgjax
 from ._teeth import UM
 
 
+class Clearances(NamedTuple):
+    """Per-tooth FE clearances of :func:`fe_verify` (numpy; NaN where not engaged)."""
+
+    phi: np.ndarray  # tooth axis angle, rad
+    j_plus: np.ndarray  # min clearance of the + flank, mm
+    j_minus: np.ndarray  # the same, − flank
+    engaged: np.ndarray  # both flanks engaged
+    engaged_plus: np.ndarray
+    engaged_minus: np.ndarray
+
+
 class Verification(NamedTuple):
     """Interference and near-contact figures of one design (clearances in µm)."""
 
-    backlash: swgjax.Backlash | swgjax.fem.FEBacklash  # per tooth, numpy (mm)
+    backlash: swgjax.Backlash | Clearances  # per tooth, numpy (mm)
     engaged: int  # teeth with both flanks engaged
     interfering_plus: int  # engaged teeth with j₊ < −1e-9 mm
     interfering_minus: int  # the same for j₋
@@ -52,9 +63,16 @@ def verify(design, options: swgjax.Options = VERIFY_OPTIONS) -> Verification:
 
 
 def fe_verify(design, resolution: str = "fine") -> Verification:
-    """The same by the nonlinear, roller-supported FE model (``min`` metric) on the mesh
-    ``resolution``; a Newton solve that does not converge raises ConvergenceError."""
-    return _summary(swgjax.fem.backlash(design, swgjax.fem.Options(resolution=resolution, metric="min")), design)
+    """The same by the nonlinear FE model with its default (roller) support, ``min``
+    metric, on the mesh ``resolution``: the values of ``swgjax.fem.backlash(design,
+    swgjax.fem.Options(resolution, metric="min"))`` (equal to 2e-12 µm on the default
+    mesh), solved eagerly: its host callback hung at the fine mesh on 2 cores. A Newton
+    solve that does not converge raises ConvergenceError."""
+    fem = swgjax.fem
+    mesh = fem.build_mesh(design, fem.LEVELS[resolution])
+    r = fem.tooth_results(mesh, design, fem.solve_nonlinear(mesh, design).u)
+    plus, minus = np.isfinite(r.j_plus_min), np.isfinite(r.j_minus_min)
+    return _summary(Clearances(r.phi, r.j_plus_min, r.j_minus_min, plus & minus, plus, minus), design)
 
 
 def _summary(b, design) -> Verification:
