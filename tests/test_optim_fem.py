@@ -2,7 +2,6 @@
 differences, descent from the analytic optimum, Newton failures, config and CLI errors,
 the JSON stages. Coarse mesh and few steps throughout."""
 
-import dataclasses
 import json
 
 import numpy as np
@@ -10,7 +9,7 @@ import pytest
 
 import optim
 import swgjax
-from optim import Settings, config_from_dict, optimize
+from optim import config_from_dict
 from swgjax._cli import main
 
 CONFIG = config_from_dict({})
@@ -60,10 +59,11 @@ def test_cli_fe_stage_descends_from_the_analytic_optimum_and_reports_the_stages(
 
 
 @pytest.mark.slow
-def test_newton_failure_in_the_fe_stage_is_an_error():
-    tip = dataclasses.replace(CONFIG.objective, options=swgjax.Options("arclength:tip", masked=False))
-    with pytest.raises(swgjax.fem.ConvergenceError, match="Newton did not reach"):
-        optimize(CONFIG.space, tip, Settings(steps=1, fidelity="fem"), optim.FESettings(resolution="coarse", max_iterations=1))
+def test_newton_failure_in_the_fe_stage_is_an_error(tmp_path, capsys):
+    study = tmp_path / "study.toml"
+    study.write_text('[backlash]\nmethod = "arclength:tip"\n[optimizer]\nsteps = 1\nfidelity = "fem"\n[fem]\nresolution = "coarse"\nmax_iterations = 1\n')
+    assert main(["optimize", "--config", str(study), "--quiet"]) == 1  # optimize raised swgjax.fem.ConvergenceError
+    assert "swgjax optimize: error: FE stage: Newton did not reach the relative residual 1.0e-10 in 1 iterations" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
