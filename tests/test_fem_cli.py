@@ -93,7 +93,8 @@ def test_validate_command(tmp_path, capsys):
     assert captured.err == ""  # --quiet
     text = captured.out
     assert "deviation table (rollers support)" in text and text.count("HELD") == 3
-    assert "closest to the rollers-supported nonlinear FEM: " in text and "surface support" not in text
+    assert "closest to the rollers-supported nonlinear FEM (both flanks): " in text and "surface support" not in text
+    assert "closest to the rollers-supported nonlinear FEM (working flank j+): " in text
     check_validate_outputs(out, figs, ["rollers"])
 
 
