@@ -179,9 +179,9 @@ def tangent_at_solution(level, design, repeats):
     system = fe_system(mesh, sol.support)
     mat = Material()
     st = state(sol.z, design, system, mat, True)  # compiled for this mesh by solve_nonlinear
-    J = tangent(st, system)
+    J = tangent(st, system, mat)
     t_state = median_time(lambda: state(sol.z, design, system, mat, True), repeats)
-    t_tangent = median_time(lambda: tangent(st, system), repeats)
+    t_tangent = median_time(lambda: tangent(st, system, mat), repeats)
     newton = dict(
         nonlinear_solve_s=t_nl, iterations=len(sol.history), state_s=t_state, tangent_s=t_tangent,
         solver_share=sol.timings["solve"] / sol.timings["total"],

@@ -8,7 +8,6 @@ then checked by the FE model on the final mesh (``min`` metric).
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import functools
 import time
@@ -125,26 +124,13 @@ def optimize(
         say(f"FE stage: L-BFGS on the {_model(fe, space.base)} clearances from the analytic optimum ...")
         start = time.perf_counter()
         lbfgs = dataclasses.replace(settings, name="lbfgs", steps=fem.steps, rtol=fem.rtol, starts=1)
-        with newton_errors():
+        with swgjax.fem.convergence_errors("FE stage: "):
             swgjax.fem.backlash(result.design, fe)  # meshes the topology and checks the start for the FE model
             fe_result, fe_t, _ = _minimize(space, Loss(objective, fe), lbfgs, result.x[None], u[None], progress, worst_clearance)
         stages.append(Stage("fem", _model(fe, space.base), fe_result, time.perf_counter() - start, fe_t))
         say(f"final FE check of both optima ({fem.final_resolution} mesh, min metric) ...")
         stages = [dataclasses.replace(s, check=fe_verify(s.result.design, fem.final_resolution)) for s in stages]
     return dataclasses.replace(stages[-1].result, stages=tuple(stages))
-
-
-@contextlib.contextmanager
-def newton_errors():
-    """Re-raise a Newton failure inside a host callback as :class:`swgjax.fem.ConvergenceError`
-    (JAX reports it as a JaxRuntimeError with the callback's traceback)."""
-    try:
-        yield
-    except jax.errors.JaxRuntimeError as e:
-        marker = "ConvergenceError: "
-        if marker not in str(e):
-            raise
-        raise swgjax.fem.ConvergenceError("FE stage: " + str(e).split(marker, 1)[1].strip(), ()) from None
 
 
 def _model(fe, design) -> str:

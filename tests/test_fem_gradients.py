@@ -133,3 +133,14 @@ def test_invalid_settings_and_designs_get_one_line_errors():
         fem.backlash(CASES["cosine_z60"], fem.Options(resolution="coarse", support="rollers"))
     with pytest.raises(ValueError, match=r"^z_flex=142 is invalid for the FEM quarter model"):
         fem.backlash(swgjax.Design(**dict(DESIGNS["seed"], z_flex=142, z_circular=144)), fem.Options(resolution="coarse"))
+
+
+def test_newton_failure_is_never_hidden():
+    """Concrete: ConvergenceError; under grad it reaches JAX's runtime from the host, and
+    ``fem.convergence_errors`` turns it back into a ConvergenceError with the history."""
+    design, o = CASES["seed"], fem.Options(resolution="coarse", max_iterations=1)
+    with pytest.raises(fem.ConvergenceError, match=r"^Newton did not reach the relative residual 1\.0e-10 in 1 iterations"):
+        fem.backlash(design, o)
+    with pytest.raises(fem.ConvergenceError, match=r"^FE: Newton did not reach .*\n  load 0\.500 iteration  0"):
+        with fem.convergence_errors("FE: "):
+            jax.grad(lambda d: fem.backlash(d, o).j_plus[3])(design)

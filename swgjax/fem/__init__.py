@@ -55,6 +55,7 @@ from ._report import format_verdicts as format_verdicts
 from ._report import study_payload as study_payload
 from ._report import validation_payload as validation_payload
 from ._solve import ConvergenceError as ConvergenceError
+from ._solve import convergence_errors as convergence_errors
 from ._solve import Material as Material
 from ._solve import Solution as Solution
 from ._solve import solve_linear as solve_linear

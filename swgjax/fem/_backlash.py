@@ -21,7 +21,7 @@ from .._units import integer, number
 from ._adjoint import solution
 from ._mesh import LEVELS, Resolution, build_mesh, check_design, node_coordinates
 from ._post import FE_METRICS, FLANK_SAMPLES, SOFTMIN_TAU, MeshIndex, flank_clearances, neutral
-from ._solve import Material
+from ._solve import Material, convergence_errors
 from ._system import SUPPORTS, check_support, fe_system, to_global
 
 
@@ -123,15 +123,19 @@ def backlash(design, options: Options = Options()) -> FEBacklash:
     """Per-tooth FE clearances and neutral-layer fields of ``design`` (see module docstring).
 
     A concrete design is checked for the FE model first (tooth count a multiple of 4, a
-    meshable tooth, positive element Jacobians) with one-line errors; a traced one is
-    checked on the host before its solve.
+    meshable tooth, positive element Jacobians) with one-line errors, and a Newton
+    failure raises :class:`ConvergenceError`; a traced one is checked on the host before
+    its solve, and a failure comes as JAX's runtime error naming ConvergenceError
+    (:func:`convergence_errors` turns it back into one).
     """
     support = check_support(design, options.support)
     resolution = options.mesh_resolution
     mesh, system, index = topology(design.z_flex, design.z_circular, design.wave_generator, resolution, support)
-    if _concrete(design):
-        check_design(design, mesh)
-    return _backlash(design, options, support)
+    if not _concrete(design):
+        return _backlash(design, options, support)
+    check_design(design, mesh)
+    with convergence_errors():
+        return jax.block_until_ready(_backlash(design, options, support))
 
 
 @functools.partial(jax.jit, static_argnums=(1, 2))

@@ -16,6 +16,7 @@ after the first step.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
 from typing import Callable, NamedTuple
@@ -67,6 +68,20 @@ class Solution(NamedTuple):
     support: str  # "rollers" or "surface"
     scale: float  # s: the prescribed inner-surface values are s·w(Θ) (1 for surface)
     z: np.ndarray  # (2N + 1,) converged unknowns (local dofs q, then s)
+
+
+@contextlib.contextmanager
+def convergence_errors(prefix: str = ""):
+    """Re-raise a Newton failure that reached JAX's runtime from a host callback (under
+    ``jit``/``grad`` of :func:`swgjax.fem.backlash`) as :class:`ConvergenceError`, its
+    message (with the history) prefixed by ``prefix``."""
+    try:
+        yield
+    except jax.errors.JaxRuntimeError as e:
+        marker = "ConvergenceError: "
+        if marker not in str(e):
+            raise
+        raise ConvergenceError(prefix + str(e).split(marker, 1)[1].strip(), ()) from None
 
 
 class ConvergenceError(RuntimeError):
