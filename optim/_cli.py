@@ -106,7 +106,12 @@ def format_check(stages, zone_deg: float) -> str:
         [f"{s.name} optimum", str(s.check.interfering_teeth), f"{s.check.min_plus:.3f}", f"{s.check.min_minus:.3f}", str(s.check.within_5um), f"{s.check.spread(zone_deg):.3f}"]
         for s in stages
     ]
-    return cli.table(["design", "interfering teeth", "min j+[um]", "min j-[um]", "engaged 0<=j+<=5um", f"spread j+ (phi<={zone_deg:g}deg)[um]"], rows)
+    header = ["design", "interfering", "min j+[um]", "min j-[um]", "0<=j+<=5um", "spread[um]"]
+    notes = (
+        "interfering: engaged teeth with j < 0 on either flank; 0<=j+<=5um: engaged teeth with the working "
+        f"flank within 5 um of contact; spread: max - min of j+ over the engaged teeth with phi <= {zone_deg:g} deg"
+    )
+    return cli.table(header, rows, sep="  ") + "\n" + notes
 
 
 def _history(h: dict) -> dict:
@@ -179,6 +184,8 @@ def run(args) -> int:
         return 1
     progress("verifying the start and the result by the hard min metric (256 flank samples) ...")
     before, after = verify(result.initial_design), verify(result.design)
+    if config.settings.fidelity == "fem":
+        print("the FE stage: initial = the analytic optimum (its start); the terms by the FE clearances")
     print(format_design(result))
     print()
     print(format_terms(result))
@@ -198,12 +205,14 @@ def run(args) -> int:
             f"worst {np.max(o):.8g}; {same} of {len(o)} within 1e-6 of the best"
         )
     print()
-    print("per-tooth clearance by the hard min metric (256 flank samples):")
+    start = "the analytic optimum" if config.settings.fidelity == "fem" else "the start"
+    print(f"per-tooth clearance by the analytic model, hard min metric (256 flank samples); before = {start}:")
     print(format_verification("before", before))
     print(format_verification("after ", after))
     print(format_teeth(before, after))
     if config.settings.fidelity == "fem":
-        print(f"\nfinal FE check (nonlinear, roller-supported, {config.fem.final_resolution} mesh, min metric):")
+        support = swgjax.fem.default_support(result.design)
+        print(f"\nfinal FE check (nonlinear, {support} support, {config.fem.final_resolution} mesh, min metric):")
         print(format_check(result.stages, config.objective.zone_deg))
     if args.validate:
         progress("FEM validation of the result (linear FEM, default mesh) ...")

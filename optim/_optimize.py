@@ -116,11 +116,13 @@ def optimize(
     say = progress or (lambda message: None)
     x0 = space.values(space.base) if x0 is None else np.asarray(x0, dtype=float)
     first = starts(space, settings, x0) if start_points is None else np.asarray(start_points, dtype=float)
+    if settings.fidelity == "fem":  # what the FE stage needs, checked before the analytic stage
+        fe = fe_options(objective.options, resolution=fem.resolution, max_iterations=fem.max_iterations)
+        swgjax.fem.check_inputs(space.base, fe)
     start = time.perf_counter()
     result, t, u = _minimize(space, Loss(objective), settings, first, space.from_box(first), progress)
     stages = [Stage("analytic", objective.options.method, result, time.perf_counter() - start, t)]
     if settings.fidelity == "fem":
-        fe = fe_options(objective.options, resolution=fem.resolution, max_iterations=fem.max_iterations)
         say(f"FE stage: L-BFGS on the {_model(fe, space.base)} clearances from the analytic optimum ...")
         start = time.perf_counter()
         lbfgs = dataclasses.replace(settings, name="lbfgs", steps=fem.steps, rtol=fem.rtol, starts=1)

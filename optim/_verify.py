@@ -63,9 +63,9 @@ def verify(design, options: swgjax.Options = VERIFY_OPTIONS) -> Verification:
 
 
 def fe_verify(design, resolution: str = "fine") -> Verification:
-    """The same by the nonlinear FE model with its default (roller) support, ``min``
-    metric, on the mesh ``resolution`` (:func:`swgjax.fem.backlash`). A Newton solve that
-    does not converge raises."""
+    """The same by the nonlinear FE model with its default support (rollers for roller
+    generators, surface for the cam), ``min`` metric, on the mesh ``resolution``
+    (:func:`swgjax.fem.backlash`). A Newton solve that does not converge raises."""
     b = swgjax.fem.backlash(design, swgjax.fem.Options(resolution=resolution, metric="min"))
     return _summary(Clearances(*(np.asarray(getattr(b, f)) for f in Clearances._fields)), design)
 

@@ -27,6 +27,7 @@ from ._element import shape as shape
 from ._backlash import FEBacklash as FEBacklash
 from ._backlash import Options as Options
 from ._backlash import backlash as backlash
+from ._backlash import check_inputs as check_inputs
 from ._backlash import topology as topology
 from ._inp import inp_text as inp_text
 from ._inp import read_ccx_displacements as read_ccx_displacements

@@ -19,7 +19,7 @@ import jax.numpy as jnp
 from .._design import Design
 from .._units import integer, number
 from ._adjoint import solution
-from ._mesh import LEVELS, Resolution, build_mesh, check_design, node_coordinates
+from ._mesh import LEVELS, Resolution, build_mesh, check_design, node_coordinates, validate_inputs
 from ._post import FE_METRICS, FLANK_SAMPLES, SOFTMIN_TAU, MeshIndex, flank_clearances, neutral
 from ._solve import Material, convergence_errors
 from ._system import SUPPORTS, check_support, fe_system, to_global
@@ -80,9 +80,18 @@ class Options:
 
 
 class FEBacklash(NamedTuple):
-    """Per-tooth FE results over the quarter's tooth angles φ_k (shape (T,) each).
+    """Per-tooth FE results over the quarter's tooth angles φ_k = 2πk/z_f, 0 ≤ φ_k ≤ π/2
+    (shape (T,) each; the last three are scalars). Lengths in mm, angles in rad.
 
-    Field names and meanings as :class:`swgjax.Backlash` where they coincide.
+    Fields: ``phi``; ``j_plus``, ``j_minus`` (clearance of the flank facing increasing φ
+    and of the other, by the metric; NaN where not engaged if ``masked``); ``engaged``,
+    ``engaged_plus``, ``engaged_minus`` (radial overlap with the CS band [r_a2, r_f2]);
+    ``overlap``, ``overlap_plus``, ``overlap_minus`` (its signed depth, mm); from the
+    tooth-axis node on r_m: ``w`` = u·e_r, ``v`` = u·e_θ, ``theta_v`` = angle(x) − φ,
+    ``phi1`` = angle(x), ``mu`` (tilt of the deformed neutral-line normal from the radius
+    vector), ``rho`` = |x|; ``residual`` (relative Newton residual ‖F_free‖/F_scale of the
+    last iterate), ``iterations`` (Newton iterates in total), ``scale`` (the support scale
+    s: prescribed values s·w(Θ); 1 for the surface support).
     """
 
     phi: jax.Array  # undeformed FS tooth axis angle, rad
@@ -119,8 +128,24 @@ def _concrete(design) -> bool:
     return not any(isinstance(a, jax.core.Tracer) for a in jax.tree_util.tree_leaves(design))
 
 
+def check_inputs(design, options: Options) -> str:
+    """Check what ``options`` fixes for ``design`` before any computation (tooth count a
+    multiple of 4, the support for its generator); returns the support. One-line errors."""
+    validate_inputs(design, options.mesh_resolution)
+    return check_support(design, options.support)
+
+
 def backlash(design, options: Options = Options()) -> FEBacklash:
-    """Per-tooth FE clearances and neutral-layer fields of ``design`` (see module docstring).
+    """Per-tooth FE clearances and neutral-layer fields of ``design`` (:class:`FEBacklash`).
+
+    The nonlinear (or linear) FE model of the quarter ring, meshed at
+    ``options.resolution`` for the design's tooth counts, its nodes placed by the design,
+    supported by ``options.support``; clearances by ``options.metric`` over the deformed
+    flanks. Differentiable in every real field of the design (``jax.grad``, ``jacrev``,
+    ``jvp``, ``jit``) by the adjoint method. Example::
+
+        b = fem.backlash(swgjax.seed_design(), fem.Options(resolution="coarse"))
+        g = jax.grad(lambda d: jnp.nansum(fem.backlash(d).j_plus))(swgjax.seed_design())
 
     A concrete design is checked for the FE model first (tooth count a multiple of 4, a
     meshable tooth, positive element Jacobians) with one-line errors, and a Newton
@@ -128,7 +153,7 @@ def backlash(design, options: Options = Options()) -> FEBacklash:
     its solve, and a failure comes as JAX's runtime error naming ConvergenceError
     (:func:`convergence_errors` turns it back into one).
     """
-    support = check_support(design, options.support)
+    support = check_inputs(design, options)
     resolution = options.mesh_resolution
     mesh, system, index = topology(design.z_flex, design.z_circular, design.wave_generator, resolution, support)
     if not _concrete(design):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import logging
 import time
 from typing import Callable, NamedTuple
 
@@ -75,13 +76,24 @@ def convergence_errors(prefix: str = ""):
     """Re-raise a Newton failure that reached JAX's runtime from a host callback (under
     ``jit``/``grad`` of :func:`swgjax.fem.backlash`) as :class:`ConvergenceError`, its
     message (with the history) prefixed by ``prefix``."""
+    quiet = [logging.getLogger(n) for n in ("jax._src.debugging", "jax._src.callback")]
+    levels = [q.level for q in quiet]
+    for q in quiet:  # JAX logs the callback's traceback before it raises: the error says it all
+        q.setLevel(logging.CRITICAL)
     try:
         yield
+    except ConvergenceError as e:  # raised directly (a concrete fem.backlash inside)
+        if not prefix:
+            raise
+        raise ConvergenceError(prefix + e.message, e.history) from None
     except jax.errors.JaxRuntimeError as e:
         marker = "ConvergenceError: "
         if marker not in str(e):
             raise
         raise ConvergenceError(prefix + str(e).split(marker, 1)[1].strip(), ()) from None
+    finally:
+        for q, level in zip(quiet, levels):
+            q.setLevel(level)
 
 
 class ConvergenceError(RuntimeError):
@@ -89,7 +101,7 @@ class ConvergenceError(RuntimeError):
 
     def __init__(self, message, history):
         super().__init__(message + "\n" + format_history(history))
-        self.history = tuple(history)
+        self.message, self.history = message, tuple(history)
 
 
 def format_history(history) -> str:
@@ -217,7 +229,10 @@ def newton(design, system, material, nonlinear: bool, steps: int, tol: float, ma
         out = jax.ShapeDtypeStruct((n,), z.dtype)
         return z - jax.pure_callback(functools.partial(_host_step, system, material), out, *st, vmap_method="sequential")
 
-    def load_step(i, carry):
+    def load_step(i, carry):  # after a failed load step the later ones are not taken
+        return jax.lax.cond(carry[3], functools.partial(take_step, i), lambda c: c, carry)
+
+    def take_step(i, carry):
         z, res, scl, ok = carry
         load = (i + 1) / steps
         z = step(z, evaluate(z, load)[0])  # the tangent predictor
