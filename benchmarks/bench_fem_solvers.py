@@ -6,7 +6,7 @@ Run:  python benchmarks/bench_fem_solvers.py            (default and fine mesh, 
 
 For the seed design the nonlinear FE model is solved (rollers support), and its tangent J
 ((2N + 1)², CSC, non-symmetric: identity rows for the prescribed dofs and one border row/
-column for the roller scale) is built at the converged z with ``swgjax.fem._system.state``
+column for the roller scale) is built at the converged z with ``swgjax.fem.state``
 and ``tangent``, the matrix each Newton iteration factorizes (``_solve.py``) and the one an
 adjoint gradient solves with Jᵀ. Each backend gets, in one process, its first call
 (factorization, solve and transposed solve of a fresh J, including imports and any JIT
@@ -35,7 +35,7 @@ import scipy.sparse.linalg as spla
 
 import swgjax
 from swgjax.fem import LEVELS, Material, build_mesh, solve_nonlinear
-from swgjax.fem._system import fe_system, state, tangent
+from swgjax.fem import fe_system, state, tangent
 
 
 def version(dist):

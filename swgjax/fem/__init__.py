@@ -64,6 +64,9 @@ from ._solve import solve_nonlinear as solve_nonlinear
 from ._system import PATCH_HALF_WIDTH as PATCH_HALF_WIDTH
 from ._system import SUPPORTS as SUPPORTS
 from ._system import default_support as default_support
+from ._system import fe_system as fe_system
+from ._system import state as state
+from ._system import tangent as tangent
 
 
 # The figures (matplotlib) load on first use.
