@@ -26,7 +26,7 @@ import scipy.sparse.linalg as spla
 
 from ._element import jacobian
 from ._mesh import node_coordinates
-from ._solve import PERMUTATION, ConvergenceError, Newton, _not_converged, newton, steps_of
+from ._solve import PERMUTATION, ConvergenceError, Newton, _not_converged, host_newton, newton, steps_of
 from ._system import State, element_state, residual, tangent
 
 INFO = ("residual", "iterations", "scale")
@@ -86,14 +86,8 @@ def _solution_map(system, material, nonlinear: bool, steps: int, tol: float, max
         info = jnp.stack([out.residual.ravel()[last], jnp.sum(done).astype(out.z.dtype), out.z[-1]])
         return out.z, info
 
-    @jax.custom_jvp
-    def solution(design):
-        return primal(design)
-
-    @solution.defjvp
-    def solution_jvp(primals, tangents):
-        (design,), (d_design,) = primals, tangents
-        z, info = primal(design)
+    def tangent_of(design, d_design, z):
+        """ż = −(∂F/∂z)⁻¹ (∂F/∂p) ṗ at the converged z (module docstring)."""
         F, _, mask, g, theta, ke = element_state(z, design, system, material, nonlinear, 1.0)
 
         def residual_of(z_, design_):
@@ -112,17 +106,43 @@ def _solution_map(system, material, nonlinear: bool, steps: int, tol: float, max
 
             return solve
 
-        dz = jax.lax.custom_linear_solve(matvec, -rhs, linear(False), transpose_solve=linear(True))
-        return (z, info), (dz, jnp.zeros_like(info))
+        return jax.lax.custom_linear_solve(matvec, -rhs, linear(False), transpose_solve=linear(True))
 
-    return solution
+    @jax.custom_jvp
+    def solved(design):
+        return primal(design)
+
+    @solved.defjvp
+    def solved_jvp(primals, tangents):
+        z, info = primal(primals[0])
+        return (z, info), (tangent_of(primals[0], tangents[0], z), jnp.zeros_like(info))
+
+    @jax.custom_jvp
+    def given(design, z, info):
+        return z, info
+
+    @given.defjvp
+    def given_jvp(primals, tangents):
+        design, z, info = primals
+        return (z, info), (tangent_of(design, tangents[0], z), jnp.zeros_like(info))
+
+    return solved, given
 
 
-def solution(design, system, material, nonlinear: bool, steps: int = 2, tol: float = 1e-10, max_iterations: int = 20):
+def solution(design, system, material, nonlinear: bool, steps: int = 2, tol: float = 1e-10, max_iterations: int = 20, z=None, info=None):
     """(z* (2N + 1,), info (3,)) of ``design`` (may be traced); see :data:`INFO`.
 
     Differentiable with respect to every real field of the design by the adjoint method
-    (module docstring). Non-convergence raises :class:`ConvergenceError` from the host
-    (under ``jit`` wrapped by JAX's runtime error, whose message names it).
+    (module docstring). With ``z``, ``info`` (a converged state solved on the host for
+    this design, :func:`host_newton_state`) the Newton program is not run. Non-convergence
+    raises :class:`ConvergenceError` from the host (under ``jit`` wrapped by JAX's runtime
+    error, whose message names it).
     """
-    return _solution_map(system, material, nonlinear, steps, float(tol), max_iterations)(design)
+    solved, given = _solution_map(system, material, nonlinear, steps, float(tol), max_iterations)
+    return solved(design) if z is None else given(design, z, info)
+
+
+def host_newton_state(design, system, material, nonlinear: bool, steps: int, tol: float, max_iterations: int):
+    """(z, info) of a concrete design by :func:`swgjax.fem._solve.host_newton` (no callbacks)."""
+    z, history, _ = host_newton(system, design, material, nonlinear, steps, tol, max_iterations)
+    return z, np.array([history[-1].residual, len(history), z[-1]])

@@ -18,10 +18,10 @@ import jax.numpy as jnp
 
 from .._design import Design
 from .._units import integer, number
-from ._adjoint import solution
+from ._adjoint import host_newton_state, solution
 from ._mesh import LEVELS, Resolution, build_mesh, check_design, node_coordinates, validate_inputs
 from ._post import FE_METRICS, FLANK_SAMPLES, SOFTMIN_TAU, MeshIndex, flank_clearances, neutral
-from ._solve import Material, convergence_errors
+from ._solve import Material
 from ._system import SUPPORTS, check_support, fe_system, to_global
 
 
@@ -157,16 +157,23 @@ def backlash(design, options: Options = Options()) -> FEBacklash:
     resolution = options.mesh_resolution
     mesh, system, index = topology(design.z_flex, design.z_circular, design.wave_generator, resolution, support)
     if not _concrete(design):
-        return _backlash(design, options, support)
+        return _backlash(design, options, support, None, None)
     check_design(design, mesh)
-    with convergence_errors():
-        return jax.block_until_ready(_backlash(design, options, support))
+    o = options
+    z, info = host_newton_state(design, system, o.material, o.nonlinear, _steps(o), o.tol, o.max_iterations)
+    return _backlash(design, options, support, z, info)
+
+
+def _steps(o: Options) -> int:
+    return o.steps if o.nonlinear else 1
 
 
 @functools.partial(jax.jit, static_argnums=(1, 2))
-def _backlash(design, o: Options, support: str) -> FEBacklash:
+def _backlash(design, o: Options, support: str, z, info) -> FEBacklash:
+    """The FE backlash from the converged state (z, info) solved on the host, or (None)
+    solved by the Newton program (a traced design)."""
     mesh, system, index = topology(design.z_flex, design.z_circular, design.wave_generator, o.mesh_resolution, support)
-    z, info = solution(design, system, o.material, o.nonlinear, o.steps if o.nonlinear else 1, o.tol, o.max_iterations)
+    z, info = solution(design, system, o.material, o.nonlinear, _steps(o), o.tol, o.max_iterations, z, info)
     X = node_coordinates(design, system.recipe)
     u = to_global(z[:-1], X, system)
     flanks = flank_clearances(design, X + u, index, o.metric, o.flank_samples, o.tau)

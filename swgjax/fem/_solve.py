@@ -29,7 +29,7 @@ import scipy.sparse.linalg as spla
 
 from .._units import integer, number
 from ._mesh import node_coordinates
-from ._system import PATCH_HALF_WIDTH, State, check_support, element_state, fe_system, tangent, to_global
+from ._system import PATCH_HALF_WIDTH, State, check_support, element_state, fe_system, state, tangent, to_global
 
 
 PERMUTATION = "MMD_AT_PLUS_A"
@@ -167,19 +167,56 @@ def _solve(mesh, design, material, support, patch_half_width, nonlinear, steps, 
     support = check_support(design, support)
     t0 = time.perf_counter()
     system = fe_system(mesh, support, patch_half_width)
-    name = "nonlinear" if nonlinear else "linear"
-    _report(progress, f"{name}: {len(mesh.elements)} elements, {system.n} unknowns, {support} support")
-    host = _HOST_SECONDS[0]
-    out = jax.block_until_ready(_program(design, system, material, nonlinear, steps, float(tol), max_iterations))
-    z, history, converged = np.asarray(out.z), steps_of(out), bool(out.converged)
-    for st in history:
-        _report(progress, f"{name}: load {st.load:.3f} iteration {st.iteration}: relative residual {st.residual:.3e}")
-    if not converged:
-        raise ConvergenceError(_not_converged(tol, max_iterations, history), history)
-    total = time.perf_counter() - t0
-    solve = _HOST_SECONDS[0] - host
-    timings = {"assembly": total - solve, "solve": solve, "total": total}
+    z, history, timings = host_newton(system, design, material, nonlinear, steps, tol, max_iterations, progress)
+    timings["total"] = time.perf_counter() - t0
     return Solution(_displacements(system, design, z), nonlinear, history, timings, support, float(z[-1]), z)
+
+
+def host_newton(system, design, material, nonlinear: bool, steps: int, tol: float, max_iterations: int, progress=None):
+    """(z, history, timings) of Newton on F(z) = 0 for a concrete design, driven from Python.
+
+    The same iteration as :func:`newton` (see there), with the residual and element
+    tangents by the compiled :func:`state` and the sparse solves by SuperLU between the
+    calls. This is the path for concrete designs: no callbacks, so nothing can stall the
+    CPU runtime (a host callback inside a compiled loop stalled it on the fine mesh
+    under load: JAX moves the callback's operands onto the device inside the callback).
+    """
+    name = "nonlinear" if nonlinear else "linear"
+    _report(progress, f"{name}: {len(system.elements)} elements, {system.n} unknowns, {system.support} support")
+    z = np.zeros(system.n)
+    history: list[Step] = []
+    t_asm = t_sol = 0.0
+    lu = None
+    for i in range(1, steps + 1):
+        load = i / steps
+        iteration = 0
+        while True:
+            ta = time.perf_counter()
+            st: State = state(z, design, system, material, nonlinear, load)
+            tb = time.perf_counter()
+            t_asm += tb - ta
+            if iteration > 0:
+                free = np.ones(system.n, bool)
+                free[system.radial[st.mask > 0]] = False
+                free[system.symmetry] = False
+                free[-1] = False
+                rel = float(np.linalg.norm(st.F[free])) / st.scale
+                history.append(Step(load, iteration - 1, rel, st.scale))
+                _report(progress, f"{name}: load {load:.3f} iteration {iteration - 1}: relative residual {rel:.3e}")
+                if (rel <= tol) if nonlinear else iteration == 2:
+                    break
+                if iteration > max_iterations:
+                    raise ConvergenceError(_not_converged(tol, max_iterations, history), history)
+            tc = time.perf_counter()
+            if nonlinear or lu is None:
+                J = tangent(st, system, material)
+                t_asm += time.perf_counter() - tc
+                tc = time.perf_counter()
+                lu = spla.splu(J, permc_spec=PERMUTATION)
+            z = z - lu.solve(st.F)
+            t_sol += time.perf_counter() - tc
+            iteration += 1
+    return z, tuple(history), {"assembly": t_asm, "solve": t_sol}
 
 
 class Newton(NamedTuple):
@@ -191,17 +228,11 @@ class Newton(NamedTuple):
     converged: jax.Array  # () every load step reached ``tol``
 
 
-_HOST_SECONDS = [0.0]  # time spent in the host's sparse solves, for the timings report
-
-
 def _host_step(system, material, F, ke, mask, g, theta):
     """The Newton step (∂F/∂z)⁻¹ F on the host: scipy only (no JAX inside a callback)."""
-    t = time.perf_counter()
     F, ke, mask, g, theta = (np.asarray(a) for a in (F, ke, mask, g, theta))  # host copies
     J = tangent(State(F, 0.0, mask, g, theta, ke), system, material)
-    out = spla.splu(J, permc_spec=PERMUTATION).solve(F)
-    _HOST_SECONDS[0] += time.perf_counter() - t
-    return out
+    return spla.splu(J, permc_spec=PERMUTATION).solve(F)
 
 
 def newton(design, system, material, nonlinear: bool, steps: int, tol: float, max_iterations: int) -> Newton:
@@ -254,9 +285,6 @@ def newton(design, system, material, nonlinear: bool, steps: int, tol: float, ma
 
     init = (jnp.zeros(n), jnp.full((steps, width), jnp.nan), jnp.full((steps, width), jnp.nan), jnp.asarray(True))
     return Newton(*jax.lax.fori_loop(0, steps, load_step, init))
-
-
-_program = jax.jit(newton, static_argnums=(1, 2, 3, 4, 5, 6))
 
 
 def steps_of(out: Newton) -> tuple:
