@@ -1,7 +1,9 @@
 """The converged FE state z*(design) as a differentiable function of the design.
 
-Forward: Newton (:func:`swgjax.fem._solve.newton`), a JAX program whose sparse solves
-run on the host through ``jax.pure_callback`` (scipy only inside the callbacks). Derivatives: never through the Newton loop. At
+Forward: for a concrete design, Newton driven from Python
+(:func:`swgjax.fem._solve.host_newton`), its converged state passed in; for a traced one,
+the Newton program (:func:`swgjax.fem._solve.newton`), whose sparse solves run on the
+host through ``jax.pure_callback`` (scipy only inside the callbacks). Derivatives: never through the Newton loop. At
 the converged state F(z*, p) = 0, so the tangent is
 
     ż = −(∂F/∂z)⁻¹ (∂F/∂p) ṗ,

@@ -1,7 +1,8 @@
 """The linear and nonlinear solves of the FE system (formulation §7).
 
 The unknowns, supports and residual are those of :mod:`swgjax.fem._system`. Newton on
-F(z) = 0 with the sparse tangent ∂F/∂z factorized by SuperLU (``scipy.sparse.linalg``,
+F(z) = 0, driven from Python for a concrete design (:func:`host_newton`) or as one JAX
+program for a traced one (:func:`newton`), with the sparse tangent ∂F/∂z factorized by SuperLU (``scipy.sparse.linalg``,
 chosen by measurement against KLU, UMFPACK and PARDISO: ``benchmarks/bench_fem_solvers.py``);
 the linear solve is one such step of the small-strain system.
 
