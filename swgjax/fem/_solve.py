@@ -30,7 +30,7 @@ import scipy.sparse.linalg as spla
 
 from .._units import integer, number
 from ._mesh import node_coordinates
-from ._system import PATCH_HALF_WIDTH, State, check_support, element_state, fe_system, state, tangent, to_global
+from ._system import PATCH_HALF_WIDTH, State, check_support, element_state, fe_system, free_rows, state, tangent, to_global
 
 
 PERMUTATION = "MMD_AT_PLUS_A"
@@ -197,11 +197,7 @@ def host_newton(system, design, material, nonlinear: bool, steps: int, tol: floa
             tb = time.perf_counter()
             t_asm += tb - ta
             if iteration > 0:
-                free = np.ones(system.n, bool)
-                free[system.radial[st.mask > 0]] = False
-                free[system.symmetry] = False
-                free[-1] = False
-                rel = float(np.linalg.norm(st.F[free])) / st.scale
+                rel = float(np.linalg.norm(st.F[np.asarray(free_rows(st.mask, system))])) / st.scale
                 history.append(Step(load, iteration - 1, rel, st.scale))
                 _report(progress, f"{name}: load {load:.3f} iteration {iteration - 1}: relative residual {rel:.3e}")
                 if (rel <= tol) if nonlinear else iteration == 2:
@@ -248,13 +244,10 @@ def newton(design, system, material, nonlinear: bool, steps: int, tol: float, ma
     the solution error from ≈ 1e-11 to round-off, which finite differences of the FE need).
     """
     n, width = system.n, max_iterations + 1
-    prescribed = np.zeros(n, bool)
-    prescribed[system.symmetry] = True
-    prescribed[-1] = True
 
     def evaluate(z, load):
         F, scale, mask, g, theta, ke = element_state(z, design, system, material, nonlinear, load)
-        free = jnp.asarray(~prescribed).at[system.radial].set(mask == 0)
+        free = free_rows(mask, system)
         return (F, ke, mask, g, theta), jnp.linalg.norm(jnp.where(free, F, 0.0)) / scale, scale
 
     def step(z, st):

@@ -229,3 +229,12 @@ def tangent(st: State, system: System, material) -> sp.csc_matrix:
     row = np.zeros(n2 + 1)
     row[system.gauge if system.gauge >= 0 else -1] = k
     return sp.vstack([sp.hstack([A, sp.csr_matrix(col[:, None])]), sp.csr_matrix(row[None, :])], format="csc")
+
+
+def free_rows(mask, system: System):
+    """Boolean (2N + 1,) of the force rows (the unknowns not prescribed), from the patch
+    mask (M,) of :func:`supports`; the rows the Newton residual is measured on."""
+    base = np.ones(system.n, bool)
+    base[system.symmetry] = False
+    base[-1] = False  # the support equation
+    return jnp.asarray(base).at[system.radial].set(mask == 0)
