@@ -22,6 +22,8 @@ from ._bounds import checked_bounds as checked_bounds
 from ._clearance import clearance as clearance
 from ._compile_cache import enable_compile_cache as enable_compile_cache
 from ._design import FIELDS as FIELDS
+from ._design import LEAF_FIELDS as LEAF_FIELDS
+from ._design import MODIFICATION_FIELDS as MODIFICATION_FIELDS
 from ._design import REAL_FIELDS as REAL_FIELDS
 from ._design import STATIC_FIELDS as STATIC_FIELDS
 from ._design import Design as Design

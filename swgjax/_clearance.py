@@ -54,14 +54,14 @@ def _depth(geom, r_low, r_high):
     return jnp.minimum(r_high - geom.ra2, geom.rf2 - r_low)
 
 
-def gap(geom, pressure_angle, x, y, phi_b, side):
+def gap(design, geom, x, y, phi_b, side):
     """g_s of FS points (x, y) in S_w against the CS space centred at φ_b (mm).
 
     Returns (g, in_overlap); g is finite everywhere, but a clearance only where
     ``in_overlap`` (r_a2 ≤ r_P ≤ r_f2).
     """
     r, theta = polar(x, y)
-    g = side * r * (phi_b + side * cs_half_angle(geom, pressure_angle, r) - theta)
+    g = side * r * (phi_b + side * cs_half_angle(design, geom, r) - theta)
     return g, _depth(geom, r, r) >= 0
 
 
@@ -80,7 +80,7 @@ def clearance(design, x, y, phi, side):
     """
     geom = geometry(design)
     phi_b = phi * design.z_flex / design.z_circular
-    return gap(geom, design.pressure_angle, x, y, phi_b, side)
+    return gap(design, geom, x, y, phi_b, side)
 
 
 def place(root: Root, rm, x_l, y_l):
@@ -104,14 +104,14 @@ class DeformedFlank:
         self.design, self.geom, self.root, self.phi_b, self.side = design, geom, root, phi_b, side
 
     def point(self, r_local):
-        x_l, y_l = fs_flank_point(self.geom, self.design.pressure_angle, r_local, self.side)
+        x_l, y_l = fs_flank_point(self.design, self.geom, r_local, self.side)
         return place(self.root, self.geom.rm, x_l, y_l)
 
     def radius(self, r_local):
         return radius(*self.point(r_local))
 
     def gap(self, r_local):
-        return gap(self.geom, self.design.pressure_angle, *self.point(r_local), self.phi_b, self.side)[0]
+        return gap(self.design, self.geom, *self.point(r_local), self.phi_b, self.side)[0]
 
     def local_radius_at(self, target, iterations: int = 4):
         """Local radius in [r_ff1, r_a1] whose deformed radius is ``target`` (clipped).
@@ -158,16 +158,15 @@ def flank_clearance(design, root: Root, phi_b, side, options: Options) -> FlankC
     """Clearance of flank ``side`` of the tooth with root ``root`` against the CS space
     centred at ``phi_b`` (rad), by the metric of ``options.method``."""
     geom = geometry(design)
-    alpha = design.pressure_angle
     metric = options.metric
     flank = DeformedFlank(design, geom, root, phi_b, side)
     if metric == "tip":
         x, y = flank.point(geom.ra1)
         r_tip = radius(x, y)
-        return FlankClearance(gap(geom, alpha, x, y, phi_b, side)[0], _depth(geom, r_tip, r_tip))
+        return FlankClearance(gap(design, geom, x, y, phi_b, side)[0], _depth(geom, r_tip, r_tip))
     if metric == "centerline":
         r_t, theta_t = polar(*place(root, geom.rm, 0.0, geom.ra1))  # T on the tooth axis
-        j = r_t * cs_half_angle(geom, alpha, r_t) - geom.ra1 * fs_half_angle(geom, alpha, geom.ra1)
+        j = r_t * cs_half_angle(design, geom, r_t) - geom.ra1 * fs_half_angle(design, geom, geom.ra1)
         j = j - side * r_t * (theta_t - phi_b)
         return FlankClearance(j, _depth(geom, r_t, r_t))
     if metric in ("min", "softmin"):

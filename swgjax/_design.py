@@ -1,7 +1,8 @@
 """The gear design pytree (formulation §1).
 
-Every real-valued parameter is a differentiable leaf; tooth counts and the wave-generator
-kind are static metadata. Lengths are in mm, angles in rad. Each field carries its
+Every real-valued parameter is a differentiable leaf (the two flank modifications are
+leaves of K coefficients each); tooth counts and the wave-generator kind are static
+metadata. Lengths are in mm, angles in rad. Each field carries its
 description in ``dataclasses.field(metadata=...)``: whether it is static, its key in
 design files and the unit it has there (angles are degrees in files). Everything that
 lists fields (the pytree, TOML I/O, sweeps, the optimizer's variables) derives from it.
@@ -13,20 +14,33 @@ import dataclasses
 import math
 
 import jax
+import numpy as np
 
 from ._validate import validate_design
 
 
 def _real(default: float, unit: str = "", key: str | None = None):
-    """A real design leaf; ``unit`` is its unit in files ("deg" for angles)."""
-    return dataclasses.field(default=default, metadata={"static": False, "unit": unit, "key": key})
+    """A real scalar design leaf; ``unit`` is its unit in files ("deg" for angles)."""
+    return dataclasses.field(default=default, metadata={"static": False, "unit": unit, "key": key, "coefficients": False})
+
+
+def _coefficients():
+    """A real design leaf of K flank-modification coefficients, mm (default: none)."""
+    return dataclasses.field(default_factory=lambda: _frozen(()), metadata={"static": False, "unit": "mm", "key": None, "coefficients": True})
 
 
 def _static(default):
-    return dataclasses.field(default=default, metadata={"static": True, "unit": "", "key": None})
+    return dataclasses.field(default=default, metadata={"static": True, "unit": "", "key": None, "coefficients": False})
 
 
-@dataclasses.dataclass(frozen=True)
+def _frozen(values) -> np.ndarray:
+    """A read-only float64 copy of concrete ``values``."""
+    out = np.array(values, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
 class Design:
     """A strain wave gear design.
 
@@ -44,12 +58,18 @@ class Design:
         roller_angle: four-roller contact half-angle β from the major axis, rad
             (ignored by the other generators).
         rim_thickness: FS rim thickness s_r under the root circle, mm.
+        flex_modification: K_1 B-spline coefficients of the FS flank modification Δ_1(r)
+            on [r_ff1, r_a1], mm (formulation §8; positive thins the tooth). Empty
+            (the default) is the involute; otherwise K_1 ≥ 4. K_1 is static.
+        circular_modification: K_2 coefficients of the CS flank modification Δ_2(r) on
+            [r_a2, r_f2], mm (positive widens the space). Empty is the involute.
 
     Concrete values are validated on construction (a clear ``ValueError`` names the
     parameter, its value and the allowed range). Traced values (under ``jit``, ``vmap``,
     ``grad``) are not validated here; :func:`swgjax.backlash` checks them at run time.
-    Leaves may be arrays of a common shape: such a batched design is validated
-    elementwise and can be fed to ``jax.vmap``. :meth:`unchecked` is the one way to build
+    Leaves may be arrays of a common shape (the modifications with their K as the last
+    axis): such a batched design is validated elementwise and can be fed to ``jax.vmap``.
+    Designs compare equal when every field is equal (arrays elementwise). :meth:`unchecked` is the one way to build
     a design without validation (for batches that may hold invalid elements).
     """
 
@@ -65,13 +85,30 @@ class Design:
     wave_generator: str = _static("four_roller")
     roller_angle: jax.Array | float = _real(math.radians(30.0), "deg", "roller_angle_deg")
     rim_thickness: jax.Array | float = _real(0.3, "mm")
+    flex_modification: jax.Array | np.ndarray = _coefficients()
+    circular_modification: jax.Array | np.ndarray = _coefficients()
 
     def __post_init__(self):
         for name in REAL_FIELDS:
             value = getattr(self, name)
             if isinstance(value, (int, float)) and not isinstance(value, bool):
                 object.__setattr__(self, name, float(value))
+        for name in MODIFICATION_FIELDS:
+            value = getattr(self, name)
+            if isinstance(value, (list, tuple, np.ndarray)):
+                try:
+                    object.__setattr__(self, name, _frozen(value))
+                except (TypeError, ValueError):
+                    raise ValueError(f"{name}={value!r} is invalid: allowed is a list of numbers (mm)") from None
         validate_design(self)
+
+    def __eq__(self, other):
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(_same(getattr(self, f), getattr(other, f)) for f in FIELDS)
+
+    def __hash__(self):
+        return hash(tuple(_hashable(getattr(self, f)) for f in FIELDS))
 
     @classmethod
     def unchecked(cls, base: Design | None = None, **fields) -> Design:
@@ -83,17 +120,44 @@ class Design:
         """
         design = object.__new__(cls)
         for f in dataclasses.fields(cls):
-            default = f.default if base is None else getattr(base, f.name)
+            if base is not None:
+                default = getattr(base, f.name)
+            else:
+                default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
             object.__setattr__(design, f.name, fields.pop(f.name, default))
         if fields:
             raise TypeError(f"unknown design field(s) {', '.join(sorted(fields))}: allowed are {', '.join(FIELDS)}")
         return design
 
 
+def _same(a, b) -> bool:
+    if a is b:
+        return True
+    if isinstance(a, str) or isinstance(b, str):
+        return a == b
+    try:
+        return np.array_equal(np.asarray(a), np.asarray(b))
+    except (TypeError, ValueError, jax.errors.TracerArrayConversionError):
+        return False
+
+
+def _hashable(value):
+    if isinstance(value, (str, int, float)):
+        return value
+    try:
+        return tuple(np.asarray(value, dtype=float).ravel().tolist()), np.shape(value)
+    except (TypeError, ValueError, jax.errors.TracerArrayConversionError):
+        return id(value)
+
+
 FIELDS = tuple(f.name for f in dataclasses.fields(Design))
 """Every field of :class:`Design`, in declaration order."""
-REAL_FIELDS = tuple(f.name for f in dataclasses.fields(Design) if not f.metadata["static"])
-"""The real (traced, differentiable) fields."""
+REAL_FIELDS = tuple(f.name for f in dataclasses.fields(Design) if not f.metadata["static"] and not f.metadata["coefficients"])
+"""The real scalar (traced, differentiable) fields."""
+MODIFICATION_FIELDS = tuple(f.name for f in dataclasses.fields(Design) if f.metadata["coefficients"])
+"""The flank modifications: real (traced) leaves of K coefficients each, K static."""
+LEAF_FIELDS = REAL_FIELDS + MODIFICATION_FIELDS
+"""Every traced leaf of the pytree, in flattening order."""
 STATIC_FIELDS = tuple(f.name for f in dataclasses.fields(Design) if f.metadata["static"])
 """The static fields: tooth counts and the wave-generator kind."""
 FILE_UNITS = {f.name: f.metadata["unit"] for f in dataclasses.fields(Design)}
@@ -103,12 +167,12 @@ FILE_KEYS = {f.name: f.metadata["key"] or f.name for f in dataclasses.fields(Des
 
 
 def _flatten(design: Design):
-    children = [(jax.tree_util.GetAttrKey(n), getattr(design, n)) for n in REAL_FIELDS]
+    children = [(jax.tree_util.GetAttrKey(n), getattr(design, n)) for n in LEAF_FIELDS]
     return children, tuple(getattr(design, n) for n in STATIC_FIELDS)
 
 
 def _unflatten(static, leaves) -> Design:
-    return Design.unchecked(**dict(zip(STATIC_FIELDS, static)), **dict(zip(REAL_FIELDS, leaves)))
+    return Design.unchecked(**dict(zip(STATIC_FIELDS, static)), **dict(zip(LEAF_FIELDS, leaves)))
 
 
 jax.tree_util.register_pytree_with_keys(Design, _flatten, _unflatten)

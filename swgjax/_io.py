@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._design import FIELDS, FILE_KEYS, FILE_UNITS, REAL_FIELDS, STATIC_FIELDS, Design
+from ._design import FIELDS, FILE_KEYS, FILE_UNITS, MODIFICATION_FIELDS, REAL_FIELDS, STATIC_FIELDS, Design
 
 TOML_KEYS = tuple(FILE_KEYS[f] for f in FIELDS)
 """The keys of a design file, in the order files list them."""
@@ -69,6 +69,10 @@ def design_from_dict(values: dict, base: Design | None = None) -> Design:
             fields[field] = value
         elif key == "wave_generator":
             fields[field] = value
+        elif field in MODIFICATION_FIELDS:
+            if not isinstance(value, list) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+                raise ValueError(f"{key}={value!r} is invalid: allowed is a list of numbers (mm)")
+            fields[field] = [float(v) for v in value]
         else:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"{key}={value!r} is invalid: allowed is a number")
@@ -112,11 +116,14 @@ def load_design(path) -> Design:
 
 
 def design_to_dict(design: Design) -> dict:
-    """The file keys and values of a concrete, unbatched design (angles in degrees)."""
+    """The file keys and values of a concrete, unbatched design (angles in degrees; the
+    flank modifications as lists of coefficients in mm)."""
     out = {}
     for field in FIELDS:
         value = getattr(design, field)
-        if field not in STATIC_FIELDS:
+        if field in MODIFICATION_FIELDS:
+            value = [float(v) for v in np.asarray(value, dtype=float)]
+        elif field not in STATIC_FIELDS:
             value = float(to_file_units(field, float(np.asarray(value))))
         out[FILE_KEYS[field]] = value
     return out

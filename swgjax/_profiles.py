@@ -1,4 +1,5 @@
-"""Involute tooth profiles of the FS and the CS (formulation §5).
+"""Tooth profiles of the FS and the CS: involutes (formulation §5) with flank
+modifications (§8).
 
 Half-angles are measured from the tooth (FS) or space (CS) axis in the gear's own
 undeformed frame, whose axis is +y. Functions take ``xp`` (``jax.numpy`` by default, or
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from . import _modification
 from ._safe import safe_sqrt
 
 
@@ -27,24 +29,50 @@ def involute(a, xp=jnp):
     return xp.tan(a) - a
 
 
-def fs_half_angle(geom, pressure_angle, r, xp=jnp):
-    """FS tooth half-angle δ_1(r) = s_1/(2 r_1) + inv α − inv(arccos(r_b1/r)), rad."""
+def fs_involute_half_angle(geom, pressure_angle, r, xp=jnp):
+    """Involute FS tooth half-angle δ_1(r) = s_1/(2 r_1) + inv α − inv(arccos(r_b1/r)), rad."""
     return geom.s1 / (2 * geom.r1) + involute(pressure_angle, xp) - involute_at_radius(r, geom.rb1, xp)
 
 
-def cs_half_angle(geom, pressure_angle, r, xp=jnp):
-    """CS space half-angle η_2(r) = e_2/(2 r_2) + inv α − inv(arccos(r_b2/r)), rad.
+def cs_involute_half_angle(geom, pressure_angle, r, xp=jnp):
+    """Involute CS space half-angle η_2(r) = e_2/(2 r_2) + inv α − inv(arccos(r_b2/r)), rad.
 
     The space is widest at the CS tip circle r_a2 and narrows toward its root r_f2.
     """
     return geom.e2 / (2 * geom.r2) + involute(pressure_angle, xp) - involute_at_radius(r, geom.rb2, xp)
 
 
-def fs_flank_point(geom, pressure_angle, r, side, xp=jnp):
+def fs_half_angle(design, geom, r, xp=jnp):
+    """FS tooth half-angle δ_1,mod(r) = δ_1(r) − Δ_1(r)/r of the (modified) flank, rad.
+
+    Δ_1 is ``design.flex_modification`` on [r_ff1, r_a1] (formulation §8); positive Δ_1
+    thins the tooth. Without coefficients this is the involute, bit for bit.
+    """
+    delta = fs_involute_half_angle(geom, design.pressure_angle, r, xp)
+    c = design.flex_modification
+    if _modification.count(c) == 0:
+        return delta
+    return delta - _modification.offset(c, r, geom.rff1, geom.ra1, xp) / r
+
+
+def cs_half_angle(design, geom, r, xp=jnp):
+    """CS space half-angle η_2,mod(r) = η_2(r) + Δ_2(r)/r of the (modified) flank, rad.
+
+    Δ_2 is ``design.circular_modification`` on [r_a2, r_f2] (formulation §8); positive
+    Δ_2 widens the space. Without coefficients this is the involute, bit for bit.
+    """
+    eta = cs_involute_half_angle(geom, design.pressure_angle, r, xp)
+    c = design.circular_modification
+    if _modification.count(c) == 0:
+        return eta
+    return eta + _modification.offset(c, r, geom.ra2, geom.rf2, xp) / r
+
+
+def fs_flank_point(design, geom, r, side, xp=jnp):
     """Point of the FS flank at local radius ``r`` in the tooth's own frame, mm.
 
     ``side`` = +1 is the right flank (+x, facing increasing φ), −1 its mirror.
     Returns (x_l, y_l).
     """
-    delta = fs_half_angle(geom, pressure_angle, r, xp)
+    delta = fs_half_angle(design, geom, r, xp)
     return side * r * xp.sin(delta), r * xp.cos(delta)

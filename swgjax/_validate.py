@@ -7,6 +7,7 @@ validity mask (:func:`valid_mask`) that the pipeline turns into a run-time error
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import NamedTuple
 
@@ -14,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _profiles, _wave_generator
+from . import _modification, _profiles, _wave_generator
 from ._geometry import geometry
 from ._units import DEG as _DEG
 
@@ -49,7 +50,73 @@ def static_errors(design) -> list[str]:
             f"wave_generator={design.wave_generator!r} is invalid: allowed are "
             + ", ".join(repr(k) for k in kinds)
         )
+    for name in _modification_fields(design):
+        c = getattr(design, name)
+        k = _modification.count(c)
+        if np.ndim(c) < 1:
+            errors.append(f"{name}={c!r} is invalid: allowed is a list of K >= {_modification.MIN_COEFFICIENTS} coefficients (mm), or an empty list (unmodified)")
+        elif 0 < k < _modification.MIN_COEFFICIENTS:
+            errors.append(f"{name} has K={k} coefficients: allowed is K >= {_modification.MIN_COEFFICIENTS} (mm), or an empty list (unmodified)")
     return errors
+
+
+PROFILE_SAMPLES = 65
+"""Radii at which a modified flank is checked (tooth thickness, space, single-valuedness)."""
+
+
+def _modification_fields(design) -> tuple[str, ...]:
+    """The flank-modification fields of a design (from its field metadata)."""
+    return tuple(f.name for f in dataclasses.fields(design) if f.metadata["coefficients"])
+
+
+def _flank_grid(design, lo, hi, xp):
+    """PROFILE_SAMPLES radii from lo to hi (mm), shape (S,) + the design's batch shape."""
+    shapes = [
+        xp.shape(getattr(design, f.name))[: -1 if f.metadata["coefficients"] else None]
+        for f in dataclasses.fields(design)
+        if not f.metadata["static"]
+    ]
+    batch = np.broadcast_shapes(*shapes)
+    s = xp.linspace(0.0, 1.0, PROFILE_SAMPLES).reshape((PROFILE_SAMPLES,) + (1,) * len(batch))
+    return xp.broadcast_to(lo, batch) + xp.broadcast_to(hi - lo, batch) * s
+
+
+def _modification_conditions(design, g, xp) -> list[Condition]:
+    """The §8 validity of each modified flank: finite coefficients, positive tooth
+    thickness and space along the flank, and a flank whose height along the tooth (space)
+    axis grows with radius, so that it is single-valued in radius."""
+    out = []
+    spans = (
+        ("flex_modification", "FS", g.rff1, g.ra1, lambda r: _profiles.fs_half_angle(design, g, r, xp), 2 * math.pi / design.z_flex, ("tooth thickness", "space width")),
+        ("circular_modification", "CS", g.ra2, g.rf2, lambda r: _profiles.cs_half_angle(design, g, r, xp), 2 * math.pi / design.z_circular, ("space width", "tooth thickness")),
+    )
+    for name, gear, lo, hi, half_angle, pitch, (inner, outer) in spans:
+        c = getattr(design, name)
+        if _modification.count(c) == 0:
+            continue
+        size = xp.max(xp.abs(c), axis=-1)
+        finite = xp.all(xp.isfinite(c), axis=-1)
+        out.append(Condition(name, size, finite, "finite coefficients (mm)"))
+        r = _flank_grid(design, lo, hi, xp)
+        a = half_angle(r)
+        within = xp.min(2 * r * a, axis=0)
+        between = xp.min(r * (pitch - 2 * a), axis=0)
+        height = r * xp.cos(a)
+        slope = xp.min((height[1:] - height[:-1]) / (r[1:] - r[:-1]), axis=0)
+        out += [
+            Condition(name, size, finite & (within > 0), f"a {gear} {inner} > 0 mm all along the modified flank", f"min {gear} {inner}", within),
+            Condition(name, size, finite & (between > 0), f"a {gear} {outer} > 0 mm all along the modified flank", f"min {gear} {outer}", between),
+            Condition(
+                name,
+                size,
+                finite & (slope > 0),
+                f"a {gear} flank single-valued in radius (its height along the axis rising with radius, "
+                "no overhang); use smaller or smoother coefficients",
+                "min d(height)/dr",
+                slope,
+            ),
+        ]
+    return out
 
 
 def conditions(design, xp=np) -> list[Condition]:
@@ -101,7 +168,7 @@ def conditions(design, xp=np) -> list[Condition]:
             w0s_max,
         )
     )
-    tip_thickness = 2 * g.ra1 * _profiles.fs_half_angle(g, alpha, g.ra1, xp)
+    tip_thickness = 2 * g.ra1 * _profiles.fs_involute_half_angle(g, alpha, g.ra1, xp)
     out.append(
         Condition(
             "addendum",
@@ -123,7 +190,7 @@ def conditions(design, xp=np) -> list[Condition]:
             g.ra2 - g.rb2,
         )
     )
-    root_width = 2 * g.rf2 * _profiles.cs_half_angle(g, alpha, g.rf2, xp)
+    root_width = 2 * g.rf2 * _profiles.cs_involute_half_angle(g, alpha, g.rf2, xp)
     out.append(
         Condition(
             "clearance",
@@ -135,7 +202,7 @@ def conditions(design, xp=np) -> list[Condition]:
             root_width,
         )
     )
-    return out
+    return out + _modification_conditions(design, g, xp)
 
 
 def is_concrete(design) -> bool:
@@ -175,7 +242,8 @@ def violations(design) -> list[tuple[int | None, str]]:
                 index = int(np.ravel_multi_index(idx, shape)) if shape else None
                 unit = " deg" if c.parameter in ("pressure_angle", "roller_angle") else ""
                 why = f" ({c.detail} = {quantity[idx]:.6g})" if c.detail else ""
-                out.append((index, f"{c.parameter}={value[idx]:.6g}{unit} is invalid{why}: allowed is {c.allowed}"))
+                shown = f"(max |c| = {value[idx]:.6g} mm)" if c.parameter in _modification_fields(design) else f"={value[idx]:.6g}{unit}"
+                out.append((index, f"{c.parameter}{shown} is invalid{why}: allowed is {c.allowed}"))
     return sorted(out, key=lambda t: -1 if t[0] is None else t[0])
 
 

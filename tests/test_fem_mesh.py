@@ -53,7 +53,7 @@ def test_node_lines_on_neutral_radius_and_tooth_axes(mesh):
 
 def test_tip_corners_and_flank_nodes_lie_on_the_profile(mesh):
     alpha = SEED.pressure_angle
-    d_tip = float(fs_half_angle(G, alpha, G.ra1, xp=np))
+    d_tip = float(fs_half_angle(SEED, G, G.ra1, xp=np))
     for k, p in enumerate(mesh.phi):
         for col, side in ((0, -1), (1, 1)):
             if mesh.tip[k, col] < 0:
@@ -63,7 +63,7 @@ def test_tip_corners_and_flank_nodes_lie_on_the_profile(mesh):
             assert math.atan2(x, y) == pytest.approx(p + side * d_tip, abs=1e-13)
             pts = mesh.nodes[mesh.flank[k, col].ravel()]
             r = np.hypot(*pts.T)
-            xl, yl = fs_flank_point(G, alpha, r, side, xp=np)  # tooth frame → S_w rotation by φ
+            xl, yl = fs_flank_point(SEED, G, r, side, xp=np)  # tooth frame → S_w rotation by φ
             xs = xl * math.cos(p) + yl * math.sin(p)
             ys = -xl * math.sin(p) + yl * math.cos(p)
             np.testing.assert_allclose(pts, np.stack([xs, ys], -1), atol=1e-12)

@@ -44,7 +44,7 @@ def test_space_maps_file_keys_and_units_through_swgjax():
 
 def test_space_is_a_pytree_of_the_base_leaves_and_bounds():
     leaves, treedef = jax.tree_util.tree_flatten(SPACE)
-    assert len(leaves) == len(swgjax.REAL_FIELDS) + 2
+    assert len(leaves) == len(swgjax.LEAF_FIELDS) + 2
     again = jax.tree_util.tree_unflatten(treedef, leaves)
     assert again.fields == SPACE.fields and again.base == SPACE.base
 

@@ -1,7 +1,7 @@
 """Batches of designs given as arrays of field values around a base design.
 
-A batch is ``{field: array of shape (n,)}`` over some real fields of a base design; the
-other fields keep the base values. Invalid elements are found with
+A batch is ``{field: array of shape (n,)}`` over some real scalar fields of a base design;
+the other fields (the flank modifications among them) keep the base values. Invalid elements are found with
 :func:`swgjax.violations` (index and reason) before anything is evaluated, so that they
 are reported instead of being computed into NaNs.
 """
@@ -13,7 +13,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .._bounds import check_fields
-from .._design import REAL_FIELDS, STATIC_FIELDS, Design
+from .._design import MODIFICATION_FIELDS, REAL_FIELDS, STATIC_FIELDS, Design
 from .._validate import violations
 
 
@@ -44,8 +44,13 @@ def invalid_designs(base: Design, values: Mapping[str, np.ndarray]) -> list[tupl
 
 
 def all_leaves(base: Design, values: Mapping[str, np.ndarray], n: int) -> dict[str, np.ndarray]:
-    """Every real field as an array of length n (base values where not varied)."""
-    return {f: np.broadcast_to(np.asarray(values.get(f, getattr(base, f)), float), (n,)) for f in REAL_FIELDS}
+    """Every design leaf as an array with n rows (base values where not varied): the real
+    fields (n,), the flank modifications (n, K) of the base design."""
+    leaves = {f: np.broadcast_to(np.asarray(values.get(f, getattr(base, f)), float), (n,)) for f in REAL_FIELDS}
+    for f in MODIFICATION_FIELDS:
+        c = np.asarray(getattr(base, f), float)
+        leaves[f] = np.broadcast_to(c, (n,) + c.shape)
+    return leaves
 
 
 def static_fields(design: Design) -> tuple[tuple[str, object], ...]:

@@ -227,7 +227,7 @@ def tolerance_study(
 
     # Row 0 is the nominal design (zero deviations), evaluated by the same compiled call.
     leaves = all_leaves(design, values, n)
-    inputs = {k: np.concatenate([[float(getattr(design, k))], v[rows]]) for k, v in leaves.items()}
+    inputs = {k: np.concatenate([np.asarray(getattr(design, k), float)[None], v[rows]]) for k, v in leaves.items()}
     inputs["phi"] = np.broadcast_to(full_circle(design), (len(rows) + 1, z))
     inputs["eps"] = np.concatenate([np.zeros((1, z)), dev["pitch_flex"][rows]])
     inputs["zeta"] = np.concatenate([np.zeros((1, z)), dev["pitch_circular"][rows]])

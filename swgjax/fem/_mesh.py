@@ -92,8 +92,8 @@ def node_coordinates(design, recipe, xp=jnp):
     recipe = np.asarray(recipe)
     r = recipe[:, 0] * g.rin + recipe[:, 1] * g.rf1 + recipe[:, 2] * g.ra1
     flank = recipe[:, 5] != 0  # δ_1 only where it is used (rim nodes may lie below r_b1)
-    d_flank = fs_half_angle(g, design.pressure_angle, xp.where(flank, r, g.ra1), xp)
-    a = recipe[:, 3] + recipe[:, 4] * fs_half_angle(g, design.pressure_angle, g.rf1, xp) + recipe[:, 5] * d_flank
+    d_flank = fs_half_angle(design, g, xp.where(flank, r, g.ra1), xp)
+    a = recipe[:, 3] + recipe[:, 4] * fs_half_angle(design, g, g.rf1, xp) + recipe[:, 5] * d_flank
     return xp.stack([r * xp.sin(a), r * xp.cos(a)], axis=-1)
 
 
@@ -234,13 +234,12 @@ def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: boo
     validate_inputs(design, resolution)
     g = geometry(design, np)
     g = type(g)(*(float(x) for x in g))
-    alpha = float(design.pressure_angle)
     pitch = 2 * math.pi / design.z_flex
     phi = pitch * np.arange(design.z_flex // 4 + 1)
     res = resolution
 
     def delta(r):
-        return np.asarray(fs_half_angle(g, alpha, np.asarray(r, float), xp=np))
+        return np.asarray(fs_half_angle(design, g, np.asarray(r, float), xp=np))
 
     _check_tooth(delta, g, pitch)
     f_tooth = np.linspace(0.0, 1.0, 2 * res.tooth + 1)
@@ -290,8 +289,7 @@ def check_design(design, mesh: Mesh) -> np.ndarray:
     validate_inputs(design, mesh.resolution)
     g = geometry(design, np)
     g = type(g)(*(float(x) for x in g))
-    alpha = float(design.pressure_angle)
-    _check_tooth(lambda r: np.asarray(fs_half_angle(g, alpha, np.asarray(r, float), xp=np)), g, 2 * math.pi / design.z_flex)
+    _check_tooth(lambda r: np.asarray(fs_half_angle(design, g, np.asarray(r, float), xp=np)), g, 2 * math.pi / design.z_flex)
     nodes = node_coordinates(design, mesh.recipe, np)
     check_jacobians(nodes, mesh.elements, mesh.tooth_of)
     return nodes
