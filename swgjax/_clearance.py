@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from ._geometry import geometry
+from ._modification import resolving_samples
 from ._options import METRICS, Options
 from ._positioning import Root
 from ._profiles import cs_half_angle, fs_flank_point, fs_half_angle
@@ -173,7 +174,10 @@ def flank_clearance(design, root: Root, phi_b, side, options: Options) -> FlankC
         overlap = _depth(geom, flank.radius(geom.rff1), flank.radius(geom.ra1))
         r_lo = flank.local_radius_at(geom.ra2)
         r_hi = jnp.maximum(flank.local_radius_at(geom.rf2), r_lo)
-        r = r_lo + (r_hi - r_lo) * jnp.linspace(0.0, 1.0, options.flank_samples)
+        samples = options.flank_samples
+        if metric == "min":  # the minimum must see every span of a modified flank
+            samples = max(samples, resolving_samples(design))
+        r = r_lo + (r_hi - r_lo) * jnp.linspace(0.0, 1.0, samples)
         g = jax.vmap(flank.gap)(r)
         if metric == "softmin":
             tau = options.tau

@@ -60,3 +60,15 @@ def count(coefficients) -> int:
     """K, the number of coefficients of a modification (0: unmodified)."""
     shape = getattr(coefficients, "shape", None)
     return int(shape[-1]) if shape else 0
+
+
+SAMPLES_PER_SPAN = 8
+"""Flank samples per B-spline span that the ``min`` metric takes at least (a cubic span
+holds at most one interior minimum of a smooth clearance; 8 samples bracket it)."""
+
+
+def resolving_samples(design) -> int:
+    """The fewest flank samples that resolve every span of the design's modifications
+    (1 for an unmodified design)."""
+    spans = [count(getattr(design, f)) - 3 for f in ("flex_modification", "circular_modification")]
+    return max([1] + [SAMPLES_PER_SPAN * k + 1 for k in spans if k > 0])

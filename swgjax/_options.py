@@ -49,7 +49,9 @@ class Options:
         method: a preset (``ivanov``, ``shen``, ``displacement``, ``arclength``) or
             ``"POSITIONING:METRIC"``, e.g. ``"arclength:tip"``.
         flank_samples: samples along the flank window for ``min`` and ``softmin``
-            (window ends included; ``min`` refines the sampled minimum by Newton).
+            (window ends included; ``min`` refines the sampled minimum by Newton, and
+            takes at least 8 samples per B-spline span of a modified design's flanks,
+            so that no local minimum of a modified flank is missed).
         tau: softmin temperature, mm; ``softmin`` ≥ ``min`` − τ·log(flank_samples).
         newton_iterations: fixed Newton steps of the arc-length root solve.
         quadrature_nodes: Gauss–Legendre nodes per smooth piece of the arc length.

@@ -61,7 +61,8 @@ def static_errors(design) -> list[str]:
 
 
 PROFILE_SAMPLES = 65
-"""Radii at which a modified flank is checked (tooth thickness, space, single-valuedness)."""
+"""The fewest radii at which a modified flank is checked (tooth thickness, space,
+single-valuedness); at least 8 per B-spline span."""
 
 
 def _modification_fields(design) -> tuple[str, ...]:
@@ -69,15 +70,17 @@ def _modification_fields(design) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(design) if f.metadata["coefficients"])
 
 
-def _flank_grid(design, lo, hi, xp):
-    """PROFILE_SAMPLES radii from lo to hi (mm), shape (S,) + the design's batch shape."""
+def _flank_grid(design, lo, hi, count, xp):
+    """S radii from lo to hi (mm), shape (S,) + the design's batch shape, resolving a
+    modification of ``count`` coefficients."""
     shapes = [
         xp.shape(getattr(design, f.name))[: -1 if f.metadata["coefficients"] else None]
         for f in dataclasses.fields(design)
         if not f.metadata["static"]
     ]
     batch = np.broadcast_shapes(*shapes)
-    s = xp.linspace(0.0, 1.0, PROFILE_SAMPLES).reshape((PROFILE_SAMPLES,) + (1,) * len(batch))
+    n = max(PROFILE_SAMPLES, _modification.SAMPLES_PER_SPAN * (count - 3) + 1)
+    s = xp.linspace(0.0, 1.0, n).reshape((n,) + (1,) * len(batch))
     return xp.broadcast_to(lo, batch) + xp.broadcast_to(hi - lo, batch) * s
 
 
@@ -97,7 +100,7 @@ def _modification_conditions(design, g, xp) -> list[Condition]:
         size = xp.max(xp.abs(c), axis=-1)
         finite = xp.all(xp.isfinite(c), axis=-1)
         out.append(Condition(name, size, finite, "finite coefficients (mm)"))
-        r = _flank_grid(design, lo, hi, xp)
+        r = _flank_grid(design, lo, hi, _modification.count(c), xp)
         a = half_angle(r)
         within = xp.min(2 * r * a, axis=0)
         between = xp.min(r * (pitch - 2 * a), axis=0)

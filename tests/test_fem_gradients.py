@@ -144,3 +144,26 @@ def test_newton_failure_is_never_hidden():
     with pytest.raises(fem.ConvergenceError, match=r"^FE: Newton did not reach .*\n  load 0\.500 iteration  0"):
         with fem.convergence_errors("FE: "):
             jax.grad(lambda d: fem.backlash(d, o).j_plus[3])(design)
+
+
+def test_modification_coefficients_forward_mode_matches_central_differences():
+    """Flank modifications (formulation §8) in the FE: the flank nodes move with Δ_1 and
+    the CS space with Δ_2; d(FE clearances)/d(coefficients) against central differences."""
+    design = dataclasses.replace(
+        CASES["seed"],
+        flex_modification=np.array([0.0, 0.002, -0.001, 0.003, 0.001]),
+        circular_modification=np.array([0.004, -0.002, 0.001, 0.0, 0.002]),
+    )
+    o = options(False)
+    mask = engaged_mask(design, o)
+    J = jax.jacfwd(lambda d: stacked(d, o, mask))(design)
+    for name in swgjax.MODIFICATION_FIELDS:
+        c = np.asarray(getattr(design, name))
+        ad = np.asarray(getattr(J, name))
+        for k in range(c.size):
+            h = 1e-5
+            plus = stacked(dataclasses.replace(design, **{name: c + h * np.eye(c.size)[k]}), o, mask)
+            minus = stacked(dataclasses.replace(design, **{name: c - h * np.eye(c.size)[k]}), o, mask)
+            fd = np.asarray(plus - minus) / (2 * h)
+            assert np.abs(fd).max() > 1e-2, (name, k)  # every coefficient moves an FE clearance
+            assert np.abs(ad[:, k] - fd).max() <= 1e-5 * np.abs(fd).max(), (name, k)

@@ -135,3 +135,21 @@ def test_mesh_is_identical_to_the_one_before_build_mesh_was_split(mesh):
                 before = ref[f"{prefix}_{field}"]
                 assert value.dtype == before.dtype, (prefix, field)
                 np.testing.assert_array_equal(value, before, err_msg=f"{prefix} {field}")
+
+
+def test_flank_nodes_lie_on_the_modified_profile():
+    """With a flank modification the flank nodes sit on δ_1 − Δ_1/r, computed here by the
+    independent reference (scipy's B-spline), and the mesh stays valid."""
+    from designs import DESIGNS
+    from reference import delta1
+
+    params = dict(DESIGNS["seed"], flex_modification=[0.004, -0.003, 0.002, 0.0, 0.003, -0.002])
+    design = swgjax.Design(**params)
+    mesh = build_mesh(design, LEVELS["coarse"])
+    for k, p in enumerate(mesh.phi[1:-1], start=1):
+        for col, side in ((0, -1), (1, 1)):
+            pts = mesh.nodes[mesh.flank[k, col].ravel()]
+            r = np.hypot(*pts.T)
+            np.testing.assert_allclose(np.arctan2(*pts.T), p + side * delta1(r, params), rtol=0, atol=1e-13)
+    moved = np.abs(mesh.nodes - build_mesh(SEED, LEVELS["coarse"]).nodes).max()
+    assert 1e-3 < moved < 5e-3  # the modification (≤ 4 µm) moved the flank nodes

@@ -116,7 +116,7 @@ def test_gradients_finite_at_special_angles(method):
     # transposed pipeline separately)
     g_design, g_phi = jax.jit(jax.grad(total, argnums=(0, 1)))(d, special)
     for leaf in jax.tree_util.tree_leaves(g_design):
-        assert np.isfinite(float(leaf))
+        assert np.all(np.isfinite(np.asarray(leaf)))
     assert np.all(np.isfinite(g_phi))
     # per-tooth gradient w.r.t. φ itself at φ = 0 (where |φ| and sign(φ) appear)
     dj = jax.jit(jax.grad(lambda p: swgjax.backlash(d, jnp.asarray(p)[None], options=swgjax.Options(method)).j_plus[0]))(0.0)

@@ -34,6 +34,10 @@ def designs(draw):
         roller_angle=math.radians(draw(st.floats(5.0, 40.0))),
         rim_thickness=m * draw(st.floats(1.0, 4.0)),
     )
+    if draw(st.booleans()):  # flank modifications (formulation §8), up to ±0.03 m per coefficient
+        coefficient = st.floats(-0.03 * m, 0.03 * m)
+        values["flex_modification"] = draw(st.lists(coefficient, min_size=6, max_size=6))
+        values["circular_modification"] = draw(st.lists(coefficient, min_size=6, max_size=6))
     try:
         return swgjax.Design(**values)
     except ValueError:  # outside the valid design space (e.g. a CS space that closes)
@@ -59,8 +63,8 @@ def test_values_and_gradients_are_finite(design, method):
     assert np.all(np.isfinite(np.asarray(r.j_minus)[engaged_m]))
     assert np.all(np.isnan(np.asarray(r.j_plus)[~engaged_p]))
     assert np.isfinite(float(total))
-    for name, leaf in zip(swgjax.Design.__dataclass_fields__, jax.tree_util.tree_leaves(grad)):
-        assert np.isfinite(float(leaf)), name
+    for name in swgjax.LEAF_FIELDS:
+        assert np.all(np.isfinite(np.asarray(getattr(grad, name)))), name
     for field in ("rho", "phi1", "mu", "overlap", "residual"):
         assert np.all(np.isfinite(np.asarray(getattr(r, field))))
 

@@ -1,6 +1,7 @@
 """Independent plain numpy/scipy reference of the strain-wave-gear backlash formulation.
 
-This module implements /work/shared/docs/formulation.md (sections 1-6) literally, for use
+This module implements /work/shared/docs/formulation.md (sections 1-6 and the flank
+modifications of section 8) literally, for use
 as a test oracle of ``swgjax``. It deliberately shares no code with ``swgjax`` and favours
 obviousness over speed: scalar Python loops, scipy quadrature and root finding instead of
 closed forms or fixed-iteration Newton.
@@ -18,7 +19,8 @@ Conventions (all as in the formulation):
 * ``params`` is a plain dict with keys: module, z_flex, z_circular, pressure_angle,
   addendum, clearance, shift_flex, shift_circular, deformation (w0* so w0 = w0* m),
   wave_generator ("four_roller" | "two_roller" | "cosine"), roller_angle (beta),
-  rim_thickness (s_r, mm).
+  rim_thickness (s_r, mm), and optionally flex_modification / circular_modification
+  (lists of K >= 4 B-spline coefficients, mm; section 8).
 
 Public functions: :func:`geometry`, :func:`displacement`, :func:`tooth_phis`,
 :func:`root_position`, :func:`backlash`, :func:`reference_backlash_design`.
@@ -29,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import integrate, optimize, special
+from scipy import integrate, interpolate, optimize, special
 
 __all__ = [
     "SEED",
@@ -120,20 +122,37 @@ def geometry(params):
     return g
 
 
+def _modification(r, coefficients, r_lo, r_hi):
+    """Section 8: Delta(r) = sum_i c_i B_i(t) (mm), t = (r - r_lo)/(r_hi - r_lo) clipped to
+    [0, 1], B_i the clamped cubic B-splines on K - 3 equal spans (scipy's BSpline)."""
+    c = np.asarray(coefficients if coefficients is not None else [], dtype=float)
+    r = np.asarray(r, dtype=float)
+    if c.size == 0:
+        return np.zeros_like(r)
+    spans = c.size - 3
+    knots = np.concatenate([[0.0] * 3, np.linspace(0.0, 1.0, spans + 1), [1.0] * 3])
+    t = np.clip((r - r_lo) / (r_hi - r_lo), 0.0, 1.0)
+    return interpolate.BSpline(knots, c, 3, extrapolate=False)(t)
+
+
 def delta1(r, params, geo=None):
-    """FS tooth right-flank half-angle delta_1(r) (rad) at radius r >= rb1 (mm)."""
+    """FS tooth right-flank half-angle (rad) at radius r >= rb1 (mm): the involute
+    delta_1(r) of section 5 minus Delta_1(r)/r of section 8 (``flex_modification``)."""
     geo = geometry(params) if geo is None else geo
     alpha = float(params["pressure_angle"])
     r = np.asarray(r, dtype=float)
-    return geo["s1"] / (2.0 * geo["r1"]) + involute(alpha) - involute(np.arccos(geo["rb1"] / r))
+    involute_part = geo["s1"] / (2.0 * geo["r1"]) + involute(alpha) - involute(np.arccos(geo["rb1"] / r))
+    return involute_part - _modification(r, params.get("flex_modification"), geo["rff1"], geo["ra1"]) / r
 
 
 def eta2(r, params, geo=None):
-    """CS tooth-space half-angle eta_2(r) (rad) at radius r >= rb2 (mm)."""
+    """CS tooth-space half-angle (rad) at radius r >= rb2 (mm): the involute eta_2(r) of
+    section 5 plus Delta_2(r)/r of section 8 (``circular_modification``)."""
     geo = geometry(params) if geo is None else geo
     alpha = float(params["pressure_angle"])
     r = np.asarray(r, dtype=float)
-    return geo["e2"] / (2.0 * geo["r2"]) + involute(alpha) - involute(np.arccos(geo["rb2"] / r))
+    involute_part = geo["e2"] / (2.0 * geo["r2"]) + involute(alpha) - involute(np.arccos(geo["rb2"] / r))
+    return involute_part + _modification(r, params.get("circular_modification"), geo["ra2"], geo["rf2"]) / r
 
 
 # ----------------------------------------------------------------------------------------
