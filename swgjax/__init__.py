@@ -2,7 +2,8 @@
 
 Lengths in mm, angles in rad. Import enables float64 (``jax_enable_x64``): the physics
 needs it. The analytic pipeline is imported here; the FEM model (:mod:`swgjax.fem`), the
-sweeps and the tolerance study (and with them scipy and matplotlib) load on first use.
+sweeps, the tolerance study and the CAD export (and with them scipy, matplotlib and ezdxf)
+load on first use.
 """
 
 import jax as _jax
@@ -77,6 +78,9 @@ _LAZY = {
     "fem": "swgjax.fem",
     "figures": "swgjax.figures",
     "backlash_figure": "swgjax.figures",
+    "export_profiles": "swgjax._export",
+    "read_outline": "swgjax._export",
+    "outline_figure": "swgjax._outline_figure",
     "heatmap_figure": "swgjax._sweep._figures",
     "pareto_figure": "swgjax._sweep._figures",
     "tolerance_figure": "swgjax._sweep._figures",
@@ -87,7 +91,7 @@ _LAZY = {
     "sweep": "swgjax._sweep",
     "tolerance_study": "swgjax._sweep",
 }
-"""Public names whose modules import scipy, matplotlib or the FEM: loaded on first use."""
+"""Public names whose modules import scipy, matplotlib, ezdxf or the FEM: loaded on first use."""
 
 
 __getattr__ = _lazy_attributes(__name__, _LAZY)

@@ -106,16 +106,16 @@ def output_file(path, what: str) -> Path | None:
     return p
 
 
-def output_dir(path) -> Path | None:
-    """Check that ``--out`` can be created or written, before any computation."""
+def output_dir(path, what: str = "--out") -> Path | None:
+    """Check that the folder ``path`` (of ``--out``) can be created or written, before any computation."""
     if path is None:
         return None
     p = Path(path)
     if p.exists() and not p.is_dir():
-        raise ValueError(f"--out {p}: exists and is not a directory")
+        raise ValueError(f"{what} {p}: exists and is not a directory")
     existing = next(q for q in (p, *p.parents) if q.exists())
     if not os.access(existing, os.W_OK):
-        raise ValueError(f"--out {p}: {existing} is not writable")
+        raise ValueError(f"{what} {p}: {existing} is not writable")
     return p
 
 
