@@ -10,9 +10,11 @@ is uniform over a fixed working zone of engaged teeth and free of interference
     print(result.terms, result.to_toml())
 """
 
+from ._config import STARTS as STARTS
 from ._config import Config as Config
 from ._config import backlash_options as backlash_options
 from ._config import config_from_dict as config_from_dict
+from ._config import conjugate_start as conjugate_start
 from ._config import load_config as load_config
 from ._driver import FIDELITIES as FIDELITIES
 from ._driver import OPTIMIZERS as OPTIMIZERS
@@ -40,10 +42,13 @@ from ._optimize import worst_clearance as worst_clearance
 from ._result import Result as Result
 from ._result import Runs as Runs
 from ._result import Stage as Stage
+from ._space import COEFFICIENT_KEYS as COEFFICIENT_KEYS
 from ._space import DEFAULT_BOUNDS as DEFAULT_BOUNDS
 from ._space import VARIABLES as VARIABLES
 from ._space import Space as Space
 from ._space import check_bounds as check_bounds
+from ._space import coefficient_bounds as coefficient_bounds
+from ._space import coefficient_patterns as coefficient_patterns
 from ._space import make_space as make_space
 from ._teeth import Teeth as Teeth
 from ._teeth import clearances as clearances

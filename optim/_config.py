@@ -7,6 +7,9 @@ Example (every table and key is optional; the values shown are the defaults)::
     roller_angle_deg = [10.0, 40.0]
     addendum = [0.5, 1.2]
     pressure_angle_deg = [14.5, 27.5]
+    # a flank modification: K >= 4 coefficients in mm (not by default), start "zero" or
+    # "conjugate" (circular only: the fitted conjugate CS space, see START)
+    # circular_modification = { count = 8, bounds = [-0.01, 0.01], start = "zero" }
 
     [backlash]              # swgjax.Options of the objective's clearances (masked = false)
     method = "arclength:softmin"
@@ -46,14 +49,19 @@ from __future__ import annotations
 import dataclasses
 from typing import NamedTuple
 
+import numpy as np
+
 import swgjax
 
 from ._driver import Settings
 from ._objective import Objective
 from ._optimize import FESettings
-from ._space import DEFAULT_BOUNDS, Space, make_space
+from ._space import COEFFICIENT_KEYS, DEFAULT_BOUNDS, Space, coefficient_bounds, make_space
 
 _TABLES = ("variables", "backlash", "objective", "optimizer", "fem")
+STARTS = ("zero", "conjugate")
+"""The starts of a flank modification: ``zero`` (the involute) or ``conjugate`` (the
+conjugate CS space of the base design, fitted by K coefficients; circular only)."""
 _MOVED = ("method", "flank_samples", "tau")  # [objective] keys that moved to [backlash]
 
 
@@ -94,7 +102,7 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
         if not isinstance(values.get(table, {}), dict):
             raise ValueError(f"[{table}] must be a table")
     base = swgjax.seed_design() if design is None else design
-    space = make_space(base, values.get("variables") or DEFAULT_BOUNDS)
+    variables, starts = _variables(values.get("variables") or DEFAULT_BOUNDS)
     objective = dict(values.get("objective", {}))
     weights = objective.pop("weights", None)
     if weights is not None:
@@ -106,9 +114,49 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
         raise ValueError(f"[objective]: {', '.join(moved)} moved to the [backlash] table (swgjax.Options): write them there")
     objective = _fields(Objective, objective, "objective", hidden=("options",))
     objective = Objective(**objective, options=backlash_options(values.get("backlash", {})))
+    space = make_space(_start(base, starts, objective), variables)
+    space.from_box(space.values(space.base))  # every start strictly inside its bounds
     settings = Settings(**_fields(Settings, dict(values.get("optimizer", {})), "optimizer"))
     fem = FESettings(**_fields(FESettings, dict(values.get("fem", {})), "fem"))
     return Config(space, objective, settings, fem)
+
+
+def _variables(table: dict) -> tuple[dict, dict]:
+    """The bounds of :func:`optim.make_space` from a ``[variables]`` table, and the start
+    of each flank modification {field: (K, start)}."""
+    bounds, starts = {}, {}
+    for key, value in table.items():
+        if key in swgjax.MODIFICATION_FIELDS and isinstance(value, dict):
+            allowed = (*COEFFICIENT_KEYS, "start")
+            unknown = sorted(set(value) - set(allowed))
+            if unknown:
+                raise ValueError(f"[variables] {key}: unknown key(s) {', '.join(unknown)}: allowed are {', '.join(allowed)}")
+            start = value.get("start", "zero")
+            options = STARTS if key == "circular_modification" else STARTS[:1]
+            if start not in options:
+                raise ValueError(f"[variables] {key} start={start!r} is invalid: allowed are " + ", ".join(map(repr, options)))
+            value = {k: v for k, v in value.items() if k != "start"}
+            starts[key] = (coefficient_bounds(key, value)[0], start)
+        bounds[key] = value
+    return bounds, starts
+
+
+def _start(base: swgjax.Design, starts: dict, objective: Objective) -> swgjax.Design:
+    """``base`` with each flank modification of the study at its start: K zeros (the
+    involute) or the conjugate CS space fitted by K coefficients (:func:`conjugate_start`)."""
+    fields = {f: np.zeros(k) if start == "zero" else conjugate_start(base, k, objective.options) for f, (k, start) in starts.items()}
+    return dataclasses.replace(base, **fields)
+
+
+def conjugate_start(design: swgjax.Design, count: int, options: swgjax.Options) -> np.ndarray:
+    """The K = ``count`` CS coefficients (mm) fitted to the conjugate CS space of ``design``
+    (zero backlash) for the positioning of ``options`` (formulation §8): the adapter to
+    ``swgjax.conjugate_space(...).fitted``. Without that function (an swgjax before it)
+    a clear error."""
+    conjugate = getattr(swgjax, "conjugate_space", None)
+    if conjugate is None:
+        raise ValueError("[variables] circular_modification start='conjugate' needs swgjax.conjugate_space, which this swgjax does not have: allowed is start='zero'")
+    return np.asarray(conjugate(design, method=options, backlash=0.0, count=count).fitted, dtype=float)
 
 
 def load_config(path, design: swgjax.Design | None = None) -> Config:

@@ -65,9 +65,11 @@ class Result:
             best start, one entry per step (the iterate after that step); ``params`` by
             file key in file units (degrees for ``*_deg``).
         steps, reason: steps taken and why the loop stopped (``optim.REASONS``).
-        gradient: ∂f/∂x at the result (per library unit of each variable).
+        gradient: ∂f/∂x at the result (per library unit of each variable); NaN for a
+            variable whose box transform saturated at its bound (dx/du = 0 in float64).
         projected_grad_norm: ‖P(∂f/∂t)‖ with t = (x − lo)/(hi − lo) ∈ [0, 1] the scaled
-            variables and P zeroing components at an active bound that point outward.
+            variables and P zeroing components at an active bound that point outward (or
+            are NaN there: saturated).
         active_bounds: {name: "lower" | "upper"} for variables at a bound.
         runs: all starts.
         best: index of the best start in ``runs``.
@@ -114,6 +116,7 @@ def optimality(space: Space, x, gradient) -> tuple[float, dict]:
     t = (np.asarray(x) - lo) / (hi - lo)
     g = np.asarray(gradient) * (hi - lo)
     at_lower, at_upper = t <= ACTIVE_TOL, t >= 1 - ACTIVE_TOL
-    blocked = (at_lower & (g > 0)) | (at_upper & (g < 0))
+    saturated = (at_lower | at_upper) & ~np.isfinite(g)  # dx/du = 0 at the bound: ∂f/∂x unknown, and blocked
+    blocked = (at_lower & (g > 0)) | (at_upper & (g < 0)) | saturated
     active = {n: ("lower" if lo_ else "upper") for n, lo_, up in zip(space.names, at_lower, at_upper) if lo_ or up}
     return float(np.linalg.norm(np.where(blocked, 0.0, g))), active

@@ -6,6 +6,11 @@ holds design fields and library units (mm, rad). Keys, fields and units are conv
 only by ``swgjax`` (:func:`swgjax.field_of_key`, :func:`swgjax.key_of_field`,
 :func:`swgjax.from_file_units`, :func:`swgjax.to_file_units`), at the boundary.
 
+A flank modification (``flex_modification``, ``circular_modification``: K B-spline
+coefficients, mm, formulation §8) is K variables, one entry of the vector each, named
+``circular_modification[i]``; they mix freely with the scalar variables and share their
+bounds, transform and reports.
+
 The optimizer works on unconstrained u ∈ ℝⁿ; the map
 
     x = lo + (hi − lo)·σ(u),        u = logit((x − lo)/(hi − lo)),
@@ -28,9 +33,13 @@ import scipy.special
 
 import swgjax
 
-VARIABLES = tuple(swgjax.key_of_field(f) for f in swgjax.REAL_FIELDS)
-"""The keys of the variables the optimizer may move (every real design field); every
-field that is not a variable of a study is held at its base design's value."""
+VARIABLES = tuple(swgjax.key_of_field(f) for f in swgjax.LEAF_FIELDS)
+"""The keys of the variables the optimizer may move (every real design field, and the
+flank modifications, K coefficients each); every field that is not a variable of a study
+is held at its base design's value."""
+
+COEFFICIENT_KEYS = ("count", "bounds")
+"""The keys of a flank modification's entry in the bounds: ``{count = K, bounds = [lo, hi]}``."""
 
 DEFAULT_BOUNDS = {
     "deformation": (0.8, 1.3),
@@ -51,11 +60,13 @@ class Space:
 
     Attributes:
         base: the design that supplies every field that is not a variable.
-        fields: the variables' design fields, in vector order.
+        fields: the design field of each entry of the variable vector, in vector order; a
+            flank modification of K coefficients is K entries of its field (entry i of
+            the field is coefficient i).
         lower, upper: bounds in library units (mm, rad), shape (n,), lower < upper.
 
     Build it with :func:`make_space` (which validates the box); :attr:`names` are the
-    variables' file keys.
+    variables' file keys (``circular_modification[i]`` for a coefficient).
     """
 
     base: swgjax.Design
@@ -69,23 +80,49 @@ class Space:
 
     @property
     def names(self) -> tuple[str, ...]:
-        """The variables' design-file keys (``roller_angle_deg``, ...), in vector order."""
-        return tuple(swgjax.key_of_field(f) for f in self.fields)
+        """The variables' design-file keys (``roller_angle_deg``, ...,
+        ``circular_modification[3]``), in vector order."""
+        return tuple(
+            f"{swgjax.key_of_field(f)}[{self.fields[:i].count(f)}]" if f in swgjax.MODIFICATION_FIELDS else swgjax.key_of_field(f)
+            for i, f in enumerate(self.fields)
+        )
+
+    def entries(self) -> dict[str, list[int]]:
+        """{design field: its positions in the variable vector}, in vector order (a scalar
+        field has one; a modification its K, coefficient order)."""
+        out: dict[str, list[int]] = {}
+        for i, f in enumerate(self.fields):
+            out.setdefault(f, []).append(i)
+        return out
 
     def design(self, x) -> swgjax.Design:
         """The design at variable vector ``x`` (library units, shape (n,) or (..., n)).
 
-        A concrete vector gives a validated design; a traced one (or a batch) an
-        unchecked design (:meth:`swgjax.Design.unchecked`).
+        A modification variable takes the coefficient array ``x[..., positions]`` (shape
+        (..., K)). A concrete vector gives a validated design; a traced one (or a batch)
+        an unchecked design (:meth:`swgjax.Design.unchecked`).
         """
-        if isinstance(x, jax.core.Tracer) or np.ndim(x) != 1:
-            return swgjax.Design.unchecked(self.base, **{f: x[..., i] for i, f in enumerate(self.fields)})
-        values = np.asarray(x, dtype=float)
-        return dataclasses.replace(self.base, **{f: float(v) for f, v in zip(self.fields, values)})
+        concrete = not isinstance(x, jax.core.Tracer) and np.ndim(x) == 1
+        if concrete:
+            x = np.asarray(x, dtype=float)
+        fields = {f: x[..., np.array(p)] if f in swgjax.MODIFICATION_FIELDS else x[..., p[0]] for f, p in self.entries().items()}
+        if not concrete:
+            return swgjax.Design.unchecked(self.base, **fields)
+        fields = {f: v if f in swgjax.MODIFICATION_FIELDS else float(v) for f, v in fields.items()}
+        return dataclasses.replace(self.base, **fields)
 
     def values(self, design) -> np.ndarray:
-        """The variable vector (library units) of a concrete design."""
-        return np.array([float(np.asarray(getattr(design, f))) for f in self.fields])
+        """The variable vector (library units) of a concrete design; an unmodified flank
+        (no coefficients) is the zero modification."""
+        out = np.zeros(self.size)
+        for f, p in self.entries().items():
+            value = np.asarray(getattr(design, f), dtype=float)
+            if f in swgjax.MODIFICATION_FIELDS and value.shape != (len(p),):
+                if value.size:
+                    raise ValueError(f"{f} has K={value.shape[-1]} coefficients: allowed is K={len(p)} (the study's count) or none (unmodified)")
+                value = np.zeros(len(p))
+            out[p] = value
+        return out
 
     def to_file(self, x) -> np.ndarray:
         """Variables (library units, shape (..., n)) in file units (degrees for ``*_deg``)."""
@@ -97,9 +134,9 @@ class Space:
         x = np.asarray(x, dtype=float)
         return np.stack([swgjax.from_file_units(f, x[..., i]) for i, f in enumerate(self.fields)], -1)
 
-    def describe(self, field: str, value) -> str:
-        """``key=value`` of one variable in file units (for messages)."""
-        return f"{swgjax.key_of_field(field)}={float(swgjax.to_file_units(field, value)):.6g}"
+    def describe(self, i: int, value) -> str:
+        """``name=value`` of variable ``i`` in file units (for messages)."""
+        return f"{self.names[i]}={float(swgjax.to_file_units(self.fields[i], value)):.6g}"
 
     def to_box(self, u):
         """x = lo + (hi − lo)·σ(u): unconstrained u ↦ variables strictly inside the bounds.
@@ -118,9 +155,8 @@ class Space:
         if outside.any():
             where = tuple(np.argwhere(outside)[0])
             i = where[-1]
-            f = self.fields[i]
-            lo_, hi_ = (float(swgjax.to_file_units(f, b)) for b in (lo[i], hi[i]))
-            raise ValueError(f"start {self.describe(f, x[where])} is invalid: allowed is strictly inside its bounds ({lo_:g}, {hi_:g})")
+            lo_, hi_ = (float(swgjax.to_file_units(self.fields[i], b)) for b in (lo[i], hi[i]))
+            raise ValueError(f"start {self.describe(i, x[where])} is invalid: allowed is strictly inside its bounds ({lo_:g}, {hi_:g})")
         return np.log(t) - np.log1p(-t)
 
 
@@ -141,27 +177,96 @@ jax.tree_util.register_pytree_with_keys(Space, _flatten, _unflatten)
 
 
 def make_space(base: swgjax.Design, bounds: dict | None = None) -> Space:
-    """A validated :class:`Space` over ``base`` with ``bounds`` {key: (lo, hi)} (file keys
-    and units, e.g. ``roller_angle_deg = (10, 40)``; default :data:`DEFAULT_BOUNDS`).
+    """A validated :class:`Space` over ``base`` with ``bounds`` (file keys and units;
+    default :data:`DEFAULT_BOUNDS`), in vector order:
+
+    - a real design key: ``(lo, hi)``, e.g. ``roller_angle_deg = (10, 40)``;
+    - a flank modification: ``{"count": K, "bounds": (lo, hi)}``, K ≥ 4 coefficients
+      ``key[0]`` … ``key[K−1]``, each within (lo, hi) mm.
 
     Raises ``ValueError`` for an unknown key (:func:`swgjax.field_of_key`), bounds that are
-    not finite ordered pairs (:func:`swgjax.checked_bounds`) or a box that reaches outside
-    the valid design space (:func:`swgjax.check_box`).
+    not finite ordered pairs (:func:`swgjax.checked_bounds`), a bad modification entry, or
+    a box that reaches outside the valid design space (:func:`check_bounds`).
     """
     bounds = DEFAULT_BOUNDS if bounds is None else bounds
     if not bounds:
         raise ValueError("no design variables: allowed are one or more of " + ", ".join(VARIABLES))
-    in_file_units = swgjax.checked_bounds({swgjax.field_of_key(k, real=True): v for k, v in bounds.items()}, "[variables]")
-    fields = tuple(in_file_units)
-    lower = np.array([float(swgjax.from_file_units(f, in_file_units[f][0])) for f in fields])
-    upper = np.array([float(swgjax.from_file_units(f, in_file_units[f][1])) for f in fields])
-    space = Space(base, fields, lower, upper)
+    fields, pairs, where = [], [], "[variables]"
+    for key, value in bounds.items():
+        if key in swgjax.MODIFICATION_FIELDS:
+            count, pair = coefficient_bounds(key, value, where)
+            fields += [key] * count
+            pairs += [pair] * count
+        else:
+            try:
+                field = swgjax.field_of_key(key, real=True)
+            except ValueError as e:
+                raise ValueError(f"{e}; or a flank modification {' or '.join(swgjax.MODIFICATION_FIELDS)} = {{ count = K, bounds = [lower, upper] }} (mm)") from None
+            lo, hi = swgjax.checked_bounds({field: value}, where)[field]
+            fields.append(field)
+            pairs.append(tuple(float(swgjax.from_file_units(field, b)) for b in (lo, hi)))
+    lower, upper = (np.array([p[j] for p in pairs]) for j in (0, 1))
+    space = Space(base, tuple(fields), lower, upper)
     check_bounds(space)
     return space
 
 
+def coefficient_bounds(key: str, value, where: str = "[variables]") -> tuple[int, tuple[float, float]]:
+    """(K, (lo, hi)) of a flank modification's entry ``{"count": K, "bounds": (lo, hi)}``
+    (mm), or a one-line ``ValueError`` naming the key, the value and what is allowed."""
+    name = f"{where} {key}"
+    if not isinstance(value, dict):
+        raise ValueError(f"{name}={value!r} is invalid: allowed is a table {{ count = K, bounds = [lower, upper] }} (K >= 4 coefficients, mm)")
+    unknown = sorted(set(value) - set(COEFFICIENT_KEYS))
+    missing = [k for k in COEFFICIENT_KEYS if k not in value]
+    if unknown or missing:
+        what = f"unknown key(s) {', '.join(unknown)}" if unknown else f"missing key(s) {', '.join(missing)}"
+        raise ValueError(f"{name}: {what}: allowed are {', '.join(COEFFICIENT_KEYS)}")
+    count = swgjax.check_integer(f"{name} count", value["count"], swgjax.MIN_COEFFICIENTS)
+    pair = value["bounds"]
+    if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
+        raise ValueError(f"{name} bounds={pair!r} is invalid: allowed is a pair [lower, upper] of numbers (mm)")
+    lo, hi = (swgjax.check_number(f"{name} bounds {end}", v) for end, v in zip(("lower", "upper"), pair))
+    if not lo < hi:
+        raise ValueError(f"{name} bounds=[{lo:g}, {hi:g}] is empty: allowed is lower < upper (mm)")
+    return count, (lo, hi)
+
+
+def coefficient_patterns(lower: np.ndarray, upper: np.ndarray, samples: int = 4, seed: int = 0) -> np.ndarray:
+    """Coefficient vectors (P, K) at which a modification's box is checked: all at the
+    lower bounds, all at the upper, the two alternations of lower and upper (the most
+    wiggly flank of the box) and ``samples`` uniform draws."""
+    k = np.arange(lower.size) % 2
+    unit = np.concatenate([np.zeros((1, lower.size)), np.ones((1, lower.size)), k[None], 1 - k[None], np.random.default_rng(seed).random((samples, lower.size))])
+    return lower + (upper - lower) * unit
+
+
 def check_bounds(space: Space) -> None:
-    """Raise if any corner, edge midpoint or random sample of the box is an invalid design
-    (:func:`swgjax.check_box`); the message gives the point in file keys and units."""
-    bounds = {f: (float(lo), float(hi)) for f, lo, hi in zip(space.fields, space.lower, space.upper)}
-    swgjax.check_box(space.base, bounds, space.describe)
+    """Raise if the box holds an invalid design; the message gives the point in file keys
+    and units.
+
+    The scalar variables are checked on every corner, edge midpoint and 256 random samples
+    of their box (:func:`swgjax.check_box`), once for each of the modifications'
+    :func:`coefficient_patterns` (all modifications take pattern p together).
+    """
+    entries = space.entries()
+    scalars = {f: (float(space.lower[p[0]]), float(space.upper[p[0]])) for f, p in entries.items() if f not in swgjax.MODIFICATION_FIELDS}
+    modified = {f: coefficient_patterns(space.lower[p], space.upper[p]) for f, p in entries.items() if f in swgjax.MODIFICATION_FIELDS}
+    describe = lambda f, v: space.describe(entries[f][0], v)  # noqa: E731
+    if not modified:
+        swgjax.check_box(space.base, scalars, describe)
+        return
+    labels = ("all at the lower bounds", "all at the upper bounds", "alternating lower, upper", "alternating upper, lower")
+    for k in range(len(next(iter(modified.values())))):
+        base = swgjax.Design.unchecked(space.base, **{f: c[k] for f, c in modified.items()})
+        label = labels[k] if k < len(labels) else f"random sample {k - len(labels)}"
+        where = " and ".join(f"{f} {label} ({', '.join(f'{v:.4g}' for v in c[k])} mm)" for f, c in modified.items())
+        try:
+            if scalars:
+                swgjax.check_box(base, scalars, describe)
+            else:
+                found = swgjax.violations(base)
+                if found:
+                    raise ValueError(f"the bounds reach outside the valid design space: {found[0][1]}")
+        except ValueError as e:
+            raise ValueError(f"{e} (with {where})") from None

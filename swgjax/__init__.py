@@ -42,6 +42,7 @@ from ._io import load_design as load_design
 from ._io import read_toml as read_toml
 from ._io import save_design as save_design
 from ._io import to_file_units as to_file_units
+from ._modification import MIN_COEFFICIENTS as MIN_COEFFICIENTS
 from ._options import METRICS as METRICS
 from ._options import POSITIONINGS as POSITIONINGS
 from ._options import PRESETS as PRESETS

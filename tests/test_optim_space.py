@@ -34,7 +34,7 @@ def test_inverse_transform_roundtrip(t):
 
 def test_space_maps_file_keys_and_units_through_swgjax():
     assert SPACE.names == tuple(DEFAULT_BOUNDS) and SPACE.fields == ("deformation", "roller_angle", "addendum", "pressure_angle")
-    assert VARIABLES == tuple(swgjax.key_of_field(f) for f in swgjax.REAL_FIELDS)
+    assert VARIABLES == tuple(swgjax.key_of_field(f) for f in swgjax.LEAF_FIELDS)
     np.testing.assert_allclose(SPACE.to_file(SPACE.lower), [b[0] for b in DEFAULT_BOUNDS.values()])
     d = SPACE.design(SPACE.from_file(np.array([1.1, 25.0, 0.9, 18.0])))
     assert d.deformation == 1.1 and d.addendum == 0.9
