@@ -20,6 +20,8 @@ from ._bounds import box_points as box_points
 from ._bounds import check_box as check_box
 from ._bounds import checked_bounds as checked_bounds
 from ._clearance import clearance as clearance
+from ._conjugate import ConjugateSpace as ConjugateSpace
+from ._conjugate import conjugate_space as conjugate_space
 from ._compile_cache import enable_compile_cache as enable_compile_cache
 from ._design import FIELDS as FIELDS
 from ._design import LEAF_FIELDS as LEAF_FIELDS
@@ -77,6 +79,7 @@ _LAZY = {
     "fem": "swgjax.fem",
     "figures": "swgjax.figures",
     "backlash_figure": "swgjax.figures",
+    "conjugate_figure": "swgjax.figures",
     "heatmap_figure": "swgjax._sweep._figures",
     "pareto_figure": "swgjax._sweep._figures",
     "tolerance_figure": "swgjax._sweep._figures",

@@ -57,3 +57,30 @@ def backlash_figure(results: dict) -> Figure:
     figure_legend(fig)
     return fig
 
+
+
+def conjugate_figure(results: dict) -> Figure:
+    """The conjugate CS space against the design's CS, for ``{label: ConjugateSpace}``.
+
+    Top: the departure r·(η_conj + j_t/r − η_2,mod) [µm] against the radius [mm] (symlog:
+    tens of µm at the CS tip circle, tenths elsewhere); kinks marked. Bottom: the material
+    angle [deg] of the generating FS tooth position, filled markers for the + flank, open for
+    the − flank, large where the tip corner generates.
+    """
+    fig, axes = panels(2, 1, (8, 7))
+    top, bottom = axes[:, 0]
+    for n, (label, c) in enumerate(results.items()):
+        color = f"C{n}"
+        top.plot(c.radii, c.departure * UM, "-", color=color, label=label)
+        for k in c.kinks:
+            top.axvline(k, color=color, lw=0.8, ls=":")
+        tip = np.isclose(c.generator_local_radius, np.nanmax(c.generator_local_radius))
+        for side, face in ((1.0, color), (-1.0, "none")):
+            for corner, size in ((False, 3), (True, 6)):
+                pick = (c.generator_side == side) & (tip == corner)
+                bottom.plot(c.radii[pick], np.degrees(c.generator_phi[pick]), "o", ms=size, mfc=face, mec=color, ls="none")
+    top.set_yscale("symlog", linthresh=1.0)
+    finish(top, "r [mm]", "departure from the CS flank [µm]", "conjugate CS space − design CS (per flank)")
+    finish(bottom, "r [mm]", "generating φ [deg]", "generating FS tooth position (● + flank, ○ − flank, large: tip corner)", zero=False)
+    figure_legend(fig, top)
+    return fig
