@@ -134,9 +134,11 @@ class DeformedFlank:
 def _refine_minimum(flank: DeformedFlank, r, g):
     """Minimum of g over the window from samples ``r`` (ends included) and values ``g``.
 
-    At a window end the sample is the answer, and its gradient includes the motion of the
-    end. An interior sampled minimum is refined by Newton on g′ = 0 inside its sample
-    bracket; there the gradient of g at the fixed optimum is exact (envelope theorem).
+    The smallest sample is refined by Newton on g′ = 0 inside its sample bracket (for a
+    window end, the bracket next to it: a minimum just inside the window is not missed).
+    Where the refined point is lower, the gradient of g at that fixed optimum is exact
+    (envelope theorem); otherwise the sample is the answer, and at a window end its
+    gradient includes the motion of the end.
     """
     k = jnp.argmin(g)
     n = r.shape[0]
@@ -151,8 +153,8 @@ def _refine_minimum(flank: DeformedFlank, r, g):
         return jnp.clip(jnp.where(curvature > 0, newton, x), lo, hi)
 
     x = jax.lax.stop_gradient(jax.lax.fori_loop(0, 4, step, r[k]))
-    interior = (k > 0) & (k < n - 1)
-    return jnp.where(interior, jnp.minimum(g[k], flank.gap(x)), g[k])
+    refined = flank.gap(x)
+    return jnp.where(refined < g[k], refined, g[k])
 
 
 def flank_clearance(design, root: Root, phi_b, side, options: Options) -> FlankClearance:

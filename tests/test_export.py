@@ -17,7 +17,6 @@ import pytest
 from cli_helpers import boom, one_line_error, option_help, parser_error, visible_options
 from reference import SEED, geometry
 from reference.numpy_backlash import delta1, eta2
-from scipy.interpolate import BSpline
 from scipy.integrate import quad
 
 import swgjax
@@ -44,23 +43,13 @@ def _design(params):
     return swgjax.Design(**params)
 
 
-def _offset(coefficients, r, lo, hi):
-    """Δ(r) of formulation §8 by scipy: clamped cubic B-spline on (0,0,0,0, 1/(K−3), …, 1,1,1,1)."""
-    if not coefficients:
-        return np.zeros_like(r)
-    spans = len(coefficients) - 3
-    knots = np.r_[[0.0] * 3, np.linspace(0.0, 1.0, spans + 1), [1.0] * 3]
-    return BSpline(knots, np.asarray(coefficients, float), 3)(np.clip((r - lo) / (hi - lo), 0.0, 1.0))
-
-
 def reference_profile(params, gear):
-    """(half-angle h(r) in rad, r_lo, r_hi) of the FS tooth or CS space, independent of swgjax."""
+    """(half-angle h(r) in rad, r_lo, r_hi) of the FS tooth or CS space, independent of
+    swgjax: the reference's δ_1/η_2, which carry the §8 modifications (scipy's BSpline)."""
     g = geometry(params)
     if gear == "FS":
-        lo, hi, c = g["rff1"], g["ra1"], params.get("flex_modification", [])
-        return (lambda r: delta1(np.clip(r, g["rb1"], None), params, g) - _offset(c, r, lo, hi) / r), lo, hi
-    lo, hi, c = g["ra2"], g["rf2"], params.get("circular_modification", [])
-    return (lambda r: eta2(r, params, g) + _offset(c, r, lo, hi) / r), lo, hi
+        return (lambda r: delta1(np.clip(r, g["rb1"], None), params, g)), g["rff1"], g["ra1"]
+    return (lambda r: eta2(r, params, g)), g["ra2"], g["rf2"]
 
 
 def read_polyline(path):

@@ -157,8 +157,8 @@ def _flank_clearance(design, geom, edges, phi, side, metric, samples, tau_s):
         return jnp.clip(jnp.where(curvature > 0, newton, t), lo, hi)
 
     t = jax.lax.stop_gradient(jax.lax.fori_loop(0, 4, step, tau[k]))
-    interior = (k > 0) & (k < samples - 1)
-    return jnp.where(interior, jnp.minimum(g[k], gap(t)), g[k]), overlap
+    refined = gap(t)  # as in swgjax._clearance._refine_minimum: window ends refined too
+    return jnp.where(refined < g[k], refined, g[k]), overlap
 
 
 def flank_clearances(design, x, mesh: MeshIndex, metric: str = "min", samples: int = FLANK_SAMPLES, tau: float = SOFTMIN_TAU) -> Flanks:
