@@ -151,12 +151,8 @@ def _start(base: swgjax.Design, starts: dict, objective: Objective) -> swgjax.De
 def conjugate_start(design: swgjax.Design, count: int, options: swgjax.Options) -> np.ndarray:
     """The K = ``count`` CS coefficients (mm) fitted to the conjugate CS space of ``design``
     (zero backlash) for the positioning of ``options`` (formulation §8): the adapter to
-    ``swgjax.conjugate_space(...).fitted``. Without that function (an swgjax before it)
-    a clear error."""
-    conjugate = getattr(swgjax, "conjugate_space", None)
-    if conjugate is None:
-        raise ValueError("[variables] circular_modification start='conjugate' needs swgjax.conjugate_space, which this swgjax does not have: allowed is start='zero'")
-    return np.asarray(conjugate(design, method=options, backlash=0.0, count=count).fitted, dtype=float)
+    ``swgjax.conjugate_space(...).fitted``."""
+    return np.asarray(swgjax.conjugate_space(design, method=options, backlash=0.0, count=count).fitted, dtype=float)
 
 
 def load_config(path, design: swgjax.Design | None = None) -> Config:

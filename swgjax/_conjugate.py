@@ -39,7 +39,7 @@ from ._validate import validate_design
 
 PHI_SAMPLES = 256
 """Default φ samples on [0, π/2] (the tooth angles are added): converged to < 1e-12 mm on
-the seed design (docs/conjugate.md)."""
+the seed design (docs/profiles.md, section 2)."""
 
 RADII = 257
 """Default number of equally spaced radii on [r_a2, r_f2]."""

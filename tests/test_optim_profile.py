@@ -165,21 +165,13 @@ def test_short_profile_run_lowers_the_objective_and_writes_its_modification(tmp_
     assert "circular_modification[3]" in table and f"{r.x[5]:.6f}" in table
 
 
-def test_the_conjugate_start_is_the_fitted_conjugate_space_of_the_base(monkeypatch):
-    calls = []
-
-    class Fit:
-        fitted = np.array([0.001, 0.002, 0.003, 0.004])
-
-    def conjugate_space(design, *, method, backlash, count):
-        calls.append((design, method, backlash, count))
-        return Fit()
-
-    monkeypatch.setattr(swgjax, "conjugate_space", conjugate_space, raising=False)
-    config = optim.config_from_dict(study(start="conjugate"))
-    np.testing.assert_array_equal(config.space.base.circular_modification, Fit.fitted)
-    np.testing.assert_array_equal(config.space.values(config.space.base)[1:], Fit.fitted)
-    assert calls == [(swgjax.seed_design(), config.objective.options, 0.0, 4)]
-    monkeypatch.delattr(swgjax, "conjugate_space")
-    with pytest.raises(ValueError, match=r"start='conjugate' needs swgjax.conjugate_space"):
-        optim.config_from_dict(study(start="conjugate"))
+def test_the_conjugate_start_is_the_fitted_conjugate_space_of_the_base():
+    """start = "conjugate": the base design's CS coefficients are the K-coefficient fit of
+    its conjugate CS space (swgjax.conjugate_space, zero backlash, the objective's
+    positioning); at the seed it departs by ≈ 87 µm at the CS tip, so the bounds are wide."""
+    values = {"variables": {"deformation": [0.8, 1.3], "circular_modification": {"count": 8, "bounds": [-0.05, 0.2], "start": "conjugate"}}}
+    config = optim.config_from_dict(values)
+    fit = swgjax.conjugate_space(swgjax.seed_design(), method=config.objective.options, backlash=0.0, count=8)
+    np.testing.assert_array_equal(config.space.base.circular_modification, fit.fitted)
+    np.testing.assert_array_equal(config.space.values(config.space.base)[1:], fit.fitted)
+    assert fit.fitted[0] > 0.05  # the tip-circle departure, not zeros
