@@ -136,9 +136,8 @@ def _refine_minimum(flank: DeformedFlank, r, g):
 
     The smallest sample is refined by Newton on g′ = 0 inside its sample bracket (for a
     window end, the bracket next to it: a minimum just inside the window is not missed).
-    Where the refined point is lower, the gradient of g at that fixed optimum is exact
-    (envelope theorem); otherwise the sample is the answer, and at a window end its
-    gradient includes the motion of the end.
+    At a refined interior optimum the gradient of g at that fixed point is exact (envelope
+    theorem); where the end sample is the answer, its gradient includes the end's motion.
     """
     k = jnp.argmin(g)
     n = r.shape[0]
@@ -154,7 +153,11 @@ def _refine_minimum(flank: DeformedFlank, r, g):
 
     x = jax.lax.stop_gradient(jax.lax.fori_loop(0, 4, step, r[k]))
     refined = flank.gap(x)
-    return jnp.where(refined < g[k], refined, g[k])
+    interior = (k > 0) & (k < n - 1)
+    # at a window end, only a stationary point strictly inside the bracket counts: a
+    # minimum at the end itself keeps the sample (and the gradient of the end's motion)
+    inside = (x > lo) & (x < hi) & (refined < g[k])
+    return jnp.where(interior, jnp.minimum(g[k], refined), jnp.where(inside, refined, g[k]))
 
 
 def flank_clearance(design, root: Root, phi_b, side, options: Options) -> FlankClearance:

@@ -141,7 +141,7 @@ def test_flank_nodes_lie_on_the_modified_profile():
     """With a flank modification the flank nodes sit on δ_1 − Δ_1/r, computed here by the
     independent reference (scipy's B-spline), and the mesh stays valid."""
     from designs import DESIGNS
-    from reference import delta1
+    from reference.numpy_backlash import delta1
 
     params = dict(DESIGNS["seed"], flex_modification=[0.004, -0.003, 0.002, 0.0, 0.003, -0.002])
     design = swgjax.Design(**params)

@@ -142,9 +142,15 @@ def _flank_clearance(design, geom, edges, phi, side, metric, samples, tau_s):
     t_lo = flank.at_radius(geom.ra2)
     t_hi = jnp.maximum(flank.at_radius(geom.rf2), t_lo)
     tau = t_lo + (t_hi - t_lo) * jnp.linspace(0.0, 1.0, samples)
-    g = jax.vmap(gap)(tau)
     if metric == "softmin":
-        return -tau_s * jax.nn.logsumexp(-g / tau_s), overlap
+        return -tau_s * jax.nn.logsumexp(-jax.vmap(gap)(tau) / tau_s), overlap
+    # The FE flank is piecewise quadratic: g has kinks at the element joints, where a
+    # minimum may sit. The joints inside the window are samples too (fixed τ), so such a
+    # minimum is taken there exactly, with its exact gradient.
+    joints = jnp.clip(jnp.arange(1.0, flank.height), t_lo, t_hi)
+    tau = jnp.sort(jnp.concatenate([tau, joints]))
+    samples = tau.shape[0]
+    g = jax.vmap(gap)(tau)
     k = jnp.argmin(g)
     lo, hi = tau[jnp.maximum(k - 1, 0)], tau[jnp.minimum(k + 1, samples - 1)]
 
@@ -158,7 +164,9 @@ def _flank_clearance(design, geom, edges, phi, side, metric, samples, tau_s):
 
     t = jax.lax.stop_gradient(jax.lax.fori_loop(0, 4, step, tau[k]))
     refined = gap(t)  # as in swgjax._clearance._refine_minimum: window ends refined too
-    return jnp.where(refined < g[k], refined, g[k]), overlap
+    interior = (k > 0) & (k < samples - 1)
+    inside = (t > lo) & (t < hi) & (refined < g[k])
+    return jnp.where(interior, jnp.minimum(g[k], refined), jnp.where(inside, refined, g[k])), overlap
 
 
 def flank_clearances(design, x, mesh: MeshIndex, metric: str = "min", samples: int = FLANK_SAMPLES, tau: float = SOFTMIN_TAU) -> Flanks:
