@@ -29,6 +29,8 @@ from ._driver import run as run
 from ._driver import step as step
 from ._objective import DEFAULT_WEIGHTS as DEFAULT_WEIGHTS
 from ._objective import TERMS as TERMS
+from ._objective import between_angles as between_angles
+from ._objective import between_clearances as between_clearances
 from ._objective import Objective as Objective
 from ._objective import objective_terms as objective_terms
 from ._objective import objective_value as objective_value
@@ -56,6 +58,8 @@ from ._teeth import fe_options as fe_options
 from ._teeth import fe_teeth as fe_teeth
 from ._teeth import teeth as teeth
 from ._verify import VERIFY_OPTIONS as VERIFY_OPTIONS
+from ._verify import Between as Between
+from ._verify import between_teeth as between_teeth
 from ._verify import Verification as Verification
 from ._verify import fe_verify as fe_verify
 from ._verify import verify as verify

@@ -21,7 +21,7 @@ from swgjax import cli
 from ._config import config_from_dict, load_config
 from ._optimize import optimize
 from ._result import Result
-from ._verify import Verification, verify
+from ._verify import Between, Verification, between_teeth, verify
 
 ARTIFACTS = {
     "design.toml": "the final design (readable by --design)",
@@ -87,6 +87,15 @@ def format_verification(label: str, c: Verification) -> str:
         f"{label}: {c.engaged} of {len(c.backlash.phi)} teeth engaged; j+ min {c.min_plus:.4f} um, "
         f"{c.interfering_plus} interfering; j- min {c.min_minus:.4f} um, {c.interfering_minus} interfering; "
         f"{c.within_5um} teeth with 0 <= j+ <= 5 um ({c.within_1um} within 1 um)"
+    )
+
+
+def format_between(c: Between) -> str:
+    """The result's clearance over every WG position (every tooth passes every φ)."""
+    verdict = "interference-free" if c.interference_free else "INTERFERES"
+    return (
+        f"after, every WG position ({c.positions} per pitch; each tooth passes them all as the WG turns): "
+        f"j+ min {c.min_plus:.4f} um at {c.phi_plus:.2f} deg, j- min {c.min_minus:.4f} um at {c.phi_minus:.2f} deg: {verdict}"
     )
 
 
@@ -209,6 +218,7 @@ def run(args) -> int:
     print(f"per-tooth clearance by the analytic model, hard min metric (256 flank samples); before = {start}:")
     print(format_verification("before", before))
     print(format_verification("after ", after))
+    print(format_between(between_teeth(result.design)))
     print(format_teeth(before, after))
     if config.settings.fidelity == "fem":
         support = swgjax.fem.default_support(result.design)

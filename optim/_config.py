@@ -18,6 +18,7 @@ Example (every table and key is optional; the values shown are the defaults)::
 
     [objective]
     zone_deg = 60.0         # the working zone that must stay engaged
+    positions = 1           # WG positions per pitch of the interference term (1: the tooth angles)
     # ... any other field of optim.Objective (lengths in mm)
 
     [objective.weights]     # term = weight >= 0; terms not listed are off

@@ -29,7 +29,7 @@ import numpy as np
 
 import swgjax
 
-from ._teeth import UM, Teeth, clearances
+from ._teeth import UM, Teeth, clearances, teeth
 
 TERMS = ("uniformity", "interference", "engagement", "mean", "play", "stress", "contact")
 DEFAULT_WEIGHTS = {"uniformity": 1.0, "interference": 10.0, "engagement": 1.0, "contact": 1.0}
@@ -52,6 +52,10 @@ class Objective:
         contact_threshold: j_t of the ``contact`` count, mm.
         stress_allow: σ_allow of the ``stress`` term, MPa.
         youngs_modulus: E of the FS, MPa.
+        positions: WG positions per tooth pitch at which the ``interference`` term
+            looks (1: the tooth angles of one WG position). Every tooth passes every φ
+            as the WG turns, and a tip corner entering engagement can dip between the
+            tooth angles; more positions penalize that too (at that many times the cost).
     """
 
     weights: tuple[tuple[str, float], ...] = tuple(DEFAULT_WEIGHTS.items())
@@ -65,6 +69,7 @@ class Objective:
     contact_threshold: float = 0.005
     stress_allow: float = 400.0
     youngs_modulus: float = 206e3
+    positions: int = 1
 
     def __post_init__(self):
         weights = dict(self.weights)
@@ -85,6 +90,8 @@ class Objective:
                 raise ValueError(f"{name}={value!r} is invalid: allowed is a finite number > 0")
         if not 0 < self.zone_deg <= 90:
             raise ValueError(f"zone_deg={self.zone_deg!r} is invalid: allowed is 0 < zone_deg <= 90")
+        if isinstance(self.positions, bool) or not isinstance(self.positions, int) or self.positions < 1:
+            raise ValueError(f"positions={self.positions!r} is invalid: allowed is an integer >= 1")
         if not (math.isfinite(self.engage_depth) and self.engage_depth >= 0):
             raise ValueError(f"engage_depth={self.engage_depth!r} is invalid: allowed is a finite number >= 0 mm")
 
@@ -112,11 +119,17 @@ def rim_stress(design, objective: Objective, samples: int = 181):
     return jax.nn.logsumexp(sigma)  # within log(samples) MPa above the sampled max
 
 
-def teeth_terms(t: Teeth, design, objective: Objective = Objective()) -> dict:
+def between_angles(design, positions: int) -> np.ndarray:
+    """``positions`` φ per tooth pitch over [0, π/2] (the tooth angles among them), rad."""
+    return np.linspace(0.0, math.pi / 2, positions * (design.z_flex // 4) + 1)
+
+
+def teeth_terms(t: Teeth, design, objective: Objective = Objective(), between: Teeth | None = None) -> dict:
     """{term: value} for every term with a nonzero weight, from the clearances ``t`` (µm)
     of ``design`` at ``swgjax.tooth_angles(design)``, whatever model computed them (the
     analytic backlash or the FE model); the terms that are not clearances (``stress``)
-    are analytic functions of ``design``."""
+    are analytic functions of ``design``. ``between``, clearances at
+    :func:`between_angles`, is where ``interference`` looks instead (else ``t``)."""
     o = objective
     zone = jnp.asarray(zone_mask(design, o.zone_deg))
     eps, delta = o.softness * UM, o.engage_width * UM
@@ -133,9 +146,9 @@ def teeth_terms(t: Teeth, design, objective: Objective = Objective()) -> dict:
         if name == "uniformity":
             out[name] = jnp.sum(u * (t.j_plus - mean) ** 2) / total
         elif name == "interference":
-            j_min = o.j_min * UM
-            plus = smooth_step((t.overlap_plus + delta) / delta) * hinge(j_min - t.j_plus, eps)
-            minus = smooth_step((t.overlap_minus + delta) / delta) * hinge(j_min - t.j_minus, eps)
+            j_min, b = o.j_min * UM, t if between is None else between
+            plus = smooth_step((b.overlap_plus + delta) / delta) * hinge(j_min - b.j_plus, eps)
+            minus = smooth_step((b.overlap_minus + delta) / delta) * hinge(j_min - b.j_minus, eps)
             out[name] = jnp.sum(plus + minus)
         elif name == "engagement":
             out[name] = jnp.sum(zone * hinge(o.engage_depth * UM - overlap, eps))
@@ -158,7 +171,16 @@ def objective_terms(design, objective: Objective = Objective(), fem=None) -> dic
     :class:`swgjax.fem.Options`), those of the FE model (:func:`optim.clearances`). ``design``
     may be traced; the tooth angles are those of ``swgjax.tooth_angles``.
     """
-    return teeth_terms(clearances(design, objective.options, fem), design, objective)
+    return teeth_terms(clearances(design, objective.options, fem), design, objective, between_clearances(design, objective, fem))
+
+
+def between_clearances(design, objective: Objective, fem=None) -> Teeth | None:
+    """The analytic clearances at :func:`between_angles` where the ``interference`` term
+    looks (``objective.positions`` > 1), else None. The FE objective (``fem``) keeps the
+    tooth angles: its mesh holds one WG position."""
+    if objective.positions == 1 or fem is not None or dict(objective.weights).get("interference", 0.0) == 0:
+        return None
+    return teeth(design, between_angles(design, objective.positions), objective.options)
 
 
 def total(terms: dict, objective: Objective):

@@ -87,3 +87,31 @@ def _summary(b, design) -> Verification:
         within_5um=int(plus.within_5um),
         within_1um=int(plus.within_1um),
     )
+
+
+class Between(NamedTuple):
+    """The smallest clearance over every WG position, not only at the tooth angles (µm).
+
+    As the wave generator turns every FS tooth passes every φ, so a design interferes if
+    the clearance, a continuous function of φ, dips below 0 anywhere on [0, π/2]; the
+    tooth angles of one WG position are a sample of it."""
+
+    min_plus: float  # smallest engaged j₊ over the dense φ, µm
+    phi_plus: float  # where, deg
+    min_minus: float  # the same for j₋
+    phi_minus: float
+    positions: int  # φ samples per tooth pitch
+
+    @property
+    def interference_free(self) -> bool:
+        return min(self.min_plus, self.min_minus) >= -swgjax.CONTACT_TOL * UM
+
+
+def between_teeth(design, options: swgjax.Options = VERIFY_OPTIONS, positions: int = 128) -> Between:
+    """:class:`Between` of ``design``: the backlash of ``options`` at ``positions`` φ per tooth
+    pitch over [0, π/2] (the tooth angles among them)."""
+    phi = np.linspace(0.0, np.pi / 2, positions * (design.z_flex // 4) + 1)
+    b = swgjax.backlash(design, phi, options=options)
+    plus = swgjax.flank_summary(np.asarray(b.phi), np.asarray(b.j_plus), np.asarray(b.engaged_plus))
+    minus = swgjax.flank_summary(np.asarray(b.phi), np.asarray(b.j_minus), np.asarray(b.engaged_minus))
+    return Between(float(plus.min) * UM, float(np.degrees(plus.argmin_phi)), float(minus.min) * UM, float(np.degrees(minus.argmin_phi)), positions)

@@ -175,3 +175,38 @@ def test_the_conjugate_start_is_the_fitted_conjugate_space_of_the_base():
     np.testing.assert_array_equal(config.space.base.circular_modification, fit.fitted)
     np.testing.assert_array_equal(config.space.values(config.space.base)[1:], fit.fitted)
     assert fit.fitted[0] > 0.05  # the tip-circle departure, not zeros
+
+
+def test_between_teeth_includes_the_tooth_angles_and_finds_dips_between_them():
+    """The tooth angles are among the dense φ, so the dense minimum is at most the
+    per-tooth one; with one position per pitch it is the per-tooth check itself."""
+    design = swgjax.Design(**dict(zip(("deformation", "roller_angle", "addendum", "pressure_angle"), (0.92688, np.radians(40.0), 0.83422, np.radians(20.481)))))
+    at_teeth = optim.verify(design)
+    one = optim.between_teeth(design, positions=1)
+    assert one.min_plus == pytest.approx(at_teeth.min_plus, abs=1e-9) and one.min_minus == pytest.approx(at_teeth.min_minus, abs=1e-9)
+    dense = optim.between_teeth(design, positions=8)
+    assert dense.min_plus <= at_teeth.min_plus and dense.min_minus <= at_teeth.min_minus
+    # the involute optimum of the default study: clear at its teeth, not between them
+    assert at_teeth.interference_free and not dense.interference_free and 55 < dense.phi_plus < 70
+
+
+def test_positions_put_the_interference_term_between_the_teeth():
+    objective = optim.Objective(weights=(("interference", 1.0),), options=swgjax.Options("arclength:tip", masked=False))
+    design = swgjax.seed_design()
+    one = float(optim.objective_value(design, objective))
+    dense = optim.Objective(**{**{f: getattr(objective, f) for f in ("weights", "options")}, "positions": 4})
+    t = optim.teeth(design, optim.between_angles(design, 4), objective.options)  # µm
+    eps, delta = objective.softness * 1e3, objective.engage_width * 1e3
+
+    def weight(o):  # S((o + δ)/δ), written out
+        x = np.clip((np.asarray(o) + delta) / delta, 0.0, 1.0)
+        return x**3 * (10 - 15 * x + 6 * x * x)
+
+    def hinge(x):
+        return (eps * np.logaddexp(0.0, np.asarray(x) / eps)) ** 2
+
+    expected = np.sum(weight(t.overlap_plus) * hinge(-t.j_plus) + weight(t.overlap_minus) * hinge(-t.j_minus))
+    assert float(optim.objective_value(design, dense)) == pytest.approx(float(expected), rel=1e-12)
+    assert float(expected) > one > 0  # the seed interferes at and between its teeth
+    with pytest.raises(ValueError, match=r"positions=0 is invalid: allowed is an integer >= 1"):
+        optim.Objective(positions=0)
