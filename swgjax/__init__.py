@@ -52,6 +52,8 @@ from ._options import PRESETS as PRESETS
 from ._options import Options as Options
 from ._options import parse_method as parse_method
 from ._positioning import Root as Root
+from ._profiles import space_half_angle as space_half_angle
+from ._profiles import tooth_half_angle as tooth_half_angle
 from ._positioning import arc_length as arc_length
 from ._positioning import position as position
 from ._rim import DEFAULT_STRAIN_LIMIT as DEFAULT_STRAIN_LIMIT

@@ -11,6 +11,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from . import _modification
+from ._geometry import geometry
 from ._safe import safe_sqrt
 
 
@@ -76,3 +77,15 @@ def fs_flank_point(design, geom, r, side, xp=jnp):
     """
     delta = fs_half_angle(design, geom, r, xp)
     return side * r * xp.sin(delta), r * xp.cos(delta)
+
+
+def tooth_half_angle(design, r):
+    """Public: the FS tooth half-angle δ_1,mod(r) of ``design`` at local radii ``r`` (mm),
+    rad, with its flank modification (formulation §5, §8)."""
+    return fs_half_angle(design, geometry(design), jnp.asarray(r))
+
+
+def space_half_angle(design, r):
+    """Public: the CS space half-angle η_2,mod(r) of ``design`` at radii ``r`` (mm), rad,
+    with its flank modification (formulation §5, §8)."""
+    return cs_half_angle(design, geometry(design), jnp.asarray(r))

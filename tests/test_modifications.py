@@ -197,3 +197,15 @@ def test_sweep_and_tolerance_carry_the_base_modification():
     nominal = swgjax.backlash(base, swgjax.tooth_angles(base), options=opts)
     q = base.z_flex // 4 + 1
     np.testing.assert_allclose(study.nominal["j_plus"][:q], np.asarray(nominal.j_plus), rtol=0, atol=1e-12, equal_nan=True)
+
+
+def test_public_half_angles_are_the_reference_profiles():
+    from reference.numpy_backlash import delta1, eta2
+
+    params = MODIFIED["seed_both"]
+    design = swgjax.Design(**params)
+    g = swgjax.geometry(design, np)
+    r1 = np.linspace(float(g.rff1), float(g.ra1), 50)
+    r2 = np.linspace(float(g.ra2), float(g.rf2), 50)
+    np.testing.assert_allclose(np.asarray(swgjax.tooth_half_angle(design, r1)), delta1(r1, params), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.asarray(swgjax.space_half_angle(design, r2)), eta2(r2, params), rtol=0, atol=1e-15)
