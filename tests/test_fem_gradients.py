@@ -161,7 +161,7 @@ def test_modification_coefficients_forward_mode_matches_central_differences():
         c = np.asarray(getattr(design, name))
         ad = np.asarray(getattr(J, name))
         for k in range(c.size):
-            h = 1e-5
+            h = 1e-6  # mm: j₋ of tooth 1 curves strongly in c_1 (truncation 2.3e-5 at h = 1e-5, 2.3e-7 here)
             plus = stacked(dataclasses.replace(design, **{name: c + h * np.eye(c.size)[k]}), o, mask)
             minus = stacked(dataclasses.replace(design, **{name: c - h * np.eye(c.size)[k]}), o, mask)
             fd = np.asarray(plus - minus) / (2 * h)

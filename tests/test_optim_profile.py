@@ -1,5 +1,6 @@
 """optim with flank-modification variables: config, the space's coefficient entries, gradients, a short run."""
 
+import dataclasses
 import json
 import tomllib
 
@@ -168,13 +169,15 @@ def test_short_profile_run_lowers_the_objective_and_writes_its_modification(tmp_
 def test_the_conjugate_start_is_the_fitted_conjugate_space_of_the_base():
     """start = "conjugate": the base design's CS coefficients are the K-coefficient fit of
     its conjugate CS space (swgjax.conjugate_space, zero backlash, the objective's
-    positioning); at the seed it departs by ≈ 87 µm at the CS tip, so the bounds are wide."""
-    values = {"variables": {"deformation": [0.8, 1.3], "circular_modification": {"count": 8, "bounds": [-0.05, 0.2], "start": "conjugate"}}}
-    config = optim.config_from_dict(values)
-    fit = swgjax.conjugate_space(swgjax.seed_design(), method=config.objective.options, backlash=0.0, count=8)
+    positioning). At the seed the conjugate CS departs by ≈ 87 µm at the CS tip, which
+    leaves no valid box around it; at w0* = 1.1 it departs by ≈ 50 µm."""
+    base = dataclasses.replace(swgjax.seed_design(), deformation=1.1)
+    values = {"variables": {"addendum": [0.9, 1.1], "circular_modification": {"count": 8, "bounds": [-0.02, 0.07], "start": "conjugate"}}}
+    config = optim.config_from_dict(values, base)
+    fit = swgjax.conjugate_space(base, method=config.objective.options, backlash=0.0, count=8)
     np.testing.assert_array_equal(config.space.base.circular_modification, fit.fitted)
     np.testing.assert_array_equal(config.space.values(config.space.base)[1:], fit.fitted)
-    assert fit.fitted[0] > 0.05  # the tip-circle departure, not zeros
+    assert fit.fitted[0] > 0.03  # the tip-circle departure, not zeros
 
 
 def test_between_teeth_includes_the_tooth_angles_and_finds_dips_between_them():
