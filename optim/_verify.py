@@ -9,6 +9,7 @@ import numpy as np
 
 import swgjax
 
+from ._objective import between_angles
 from ._teeth import UM
 
 
@@ -110,8 +111,7 @@ class Between(NamedTuple):
 def between_teeth(design, options: swgjax.Options = VERIFY_OPTIONS, positions: int = 128) -> Between:
     """:class:`Between` of ``design``: the backlash of ``options`` at ``positions`` φ per tooth
     pitch over [0, π/2] (the tooth angles among them)."""
-    phi = np.linspace(0.0, np.pi / 2, positions * (design.z_flex // 4) + 1)
-    b = swgjax.backlash(design, phi, options=options)
+    b = swgjax.backlash(design, between_angles(design, positions), options=options)
     plus = swgjax.flank_summary(np.asarray(b.phi), np.asarray(b.j_plus), np.asarray(b.engaged_plus))
     minus = swgjax.flank_summary(np.asarray(b.phi), np.asarray(b.j_minus), np.asarray(b.engaged_minus))
     return Between(float(plus.min) * UM, float(np.degrees(plus.argmin_phi)), float(minus.min) * UM, float(np.degrees(minus.argmin_phi)), positions)
