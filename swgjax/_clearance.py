@@ -131,20 +131,23 @@ class DeformedFlank:
         return step(0, r)
 
 
-def _refine_minimum(flank: DeformedFlank, r, g):
-    """Minimum of g over the window from samples ``r`` (ends included) and values ``g``.
+def refined_minimum(gap, r, g):
+    """Minimum of ``gap`` over a flank window from its samples ``r`` (ends included) and
+    values ``g`` = gap(r); ``gap`` is a scalar function of the flank parameter.
 
     The smallest sample is refined by Newton on g′ = 0 inside its sample bracket (for a
     window end, the bracket next to it: a minimum just inside the window is not missed).
     At a refined interior optimum the gradient of g at that fixed point is exact (envelope
     theorem); where the end sample is the answer, its gradient includes the end's motion.
+    Shared by the analytic metric and the FE post-processing (:mod:`swgjax.fem`).
     """
     k = jnp.argmin(g)
     n = r.shape[0]
     lo = r[jnp.maximum(k - 1, 0)]
     hi = r[jnp.minimum(k + 1, n - 1)]
+
     def slope(x):
-        return _value_and_derivative(flank.gap, x)[1]
+        return _value_and_derivative(gap, x)[1]
 
     def step(_, x):
         dg, curvature = _value_and_derivative(slope, x)
@@ -152,7 +155,7 @@ def _refine_minimum(flank: DeformedFlank, r, g):
         return jnp.clip(jnp.where(curvature > 0, newton, x), lo, hi)
 
     x = jax.lax.stop_gradient(jax.lax.fori_loop(0, 4, step, r[k]))
-    refined = flank.gap(x)
+    refined = gap(x)
     interior = (k > 0) & (k < n - 1)
     # at a window end, only a stationary point strictly inside the bracket counts: a
     # minimum at the end itself keeps the sample (and the gradient of the end's motion)
@@ -187,5 +190,5 @@ def flank_clearance(design, root: Root, phi_b, side, options: Options) -> FlankC
         if metric == "softmin":
             tau = options.tau
             return FlankClearance(-tau * jax.nn.logsumexp(-g / tau), overlap)
-        return FlankClearance(_refine_minimum(flank, r, g), overlap)
+        return FlankClearance(refined_minimum(flank.gap, r, g), overlap)
     raise AssertionError(f"unhandled metric {metric!r} of {METRICS}")

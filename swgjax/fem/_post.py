@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._clearance import clearance, radius
+from .._clearance import clearance, radius, refined_minimum
 from .._geometry import geometry
 from ._element import batched_cauchy, compiled_von_mises, tables
 
@@ -149,24 +149,7 @@ def _flank_clearance(design, geom, edges, phi, side, metric, samples, tau_s):
     # minimum is taken there exactly, with its exact gradient.
     joints = jnp.clip(jnp.arange(1.0, flank.height), t_lo, t_hi)
     tau = jnp.sort(jnp.concatenate([tau, joints]))
-    samples = tau.shape[0]
-    g = jax.vmap(gap)(tau)
-    k = jnp.argmin(g)
-    lo, hi = tau[jnp.maximum(k - 1, 0)], tau[jnp.minimum(k + 1, samples - 1)]
-
-    def slope(t):
-        return jax.jvp(gap, (t,), (jnp.ones_like(t),))[1]
-
-    def step(_, t):
-        dg, curvature = jax.jvp(slope, (t,), (jnp.ones_like(t),))
-        newton = t - dg / jnp.where(curvature > 0, curvature, 1.0)
-        return jnp.clip(jnp.where(curvature > 0, newton, t), lo, hi)
-
-    t = jax.lax.stop_gradient(jax.lax.fori_loop(0, 4, step, tau[k]))
-    refined = gap(t)  # as in swgjax._clearance._refine_minimum: window ends refined too
-    interior = (k > 0) & (k < samples - 1)
-    inside = (t > lo) & (t < hi) & (refined < g[k])
-    return jnp.where(interior, jnp.minimum(g[k], refined), jnp.where(inside, refined, g[k])), overlap
+    return refined_minimum(gap, tau, jax.vmap(gap)(tau)), overlap
 
 
 def flank_clearances(design, x, mesh: MeshIndex, metric: str = "min", samples: int = FLANK_SAMPLES, tau: float = SOFTMIN_TAU) -> Flanks:
