@@ -21,6 +21,17 @@ from ._bounds import box_points as box_points
 from ._bounds import check_box as check_box
 from ._bounds import checked_bounds as checked_bounds
 from ._clearance import clearance as clearance
+from ._cycle_worst import GLOBAL_TERMS as GLOBAL_TERMS
+from ._cycle_worst import TOOTH_TERMS as TOOTH_TERMS
+from ._cycle_worst import AsBuiltErrors as AsBuiltErrors
+from ._cycle_worst import CycleSensitivity as CycleSensitivity
+from ._cycle_worst import Worst as Worst
+from ._cycle_worst import cycle_brute_force as cycle_brute_force
+from ._cycle_worst import cycle_sensitivities as cycle_sensitivities
+from ._cycle_worst import cycle_softmin as cycle_softmin
+from ._cycle_worst import cycle_worst as cycle_worst
+from ._cycle_worst import pairs_worst as pairs_worst
+from ._cycle_worst import revolution_clearances as revolution_clearances
 from ._conjugate import ConjugateSpace as ConjugateSpace
 from ._conjugate import conjugate_space as conjugate_space
 from ._compile_cache import enable_compile_cache as enable_compile_cache
@@ -45,6 +56,7 @@ from ._io import load_design as load_design
 from ._io import read_toml as read_toml
 from ._io import save_design as save_design
 from ._io import to_file_units as to_file_units
+from ._mesh_cycle import MeshCycle as MeshCycle
 from ._modification import MIN_COEFFICIENTS as MIN_COEFFICIENTS
 from ._options import METRICS as METRICS
 from ._options import POSITIONINGS as POSITIONINGS

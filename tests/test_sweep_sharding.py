@@ -50,7 +50,7 @@ SCRIPT = textwrap.dedent(
     row = _run._row_fn(static_fields(base), swgjax.Options("linear:min"), tuple(swgjax.tooth_angles(base).tolist()), (), True)
     sharding = _batch_map.batch_sharding()
     leaves = all_leaves(base, {"deformation": np.linspace(0.9, 1.1, 8)}, 8)
-    out = _batch_map.compiled(row, sharding)({k: _batch_map.to_device(np.array(v), sharding) for k, v in leaves.items()})
+    out = _batch_map.compiled(_batch_map._ignore_constants(row), sharding)({k: _batch_map.to_device(np.array(v), sharding) for k, v in leaves.items()}, {})
     x = out["j_plus"]
     print(json.dumps(dict(
         bitwise=bool(bitwise),

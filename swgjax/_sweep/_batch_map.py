@@ -42,14 +42,19 @@ def batch_sharding(devices=None) -> NamedSharding:
 
 @functools.lru_cache(maxsize=64)
 def compiled(row_fn: Callable, sharding: NamedSharding):
-    """``row_fn`` mapped over the batch axis, each device looping over its shard (cached)."""
-    spec = sharding.spec
+    """``row_fn(row, constants)`` mapped over the batch axis of the rows, each device
+    looping over its shard, the constants replicated (cached)."""
+    spec, replicated = sharding.spec, NamedSharding(sharding.mesh, PartitionSpec())
     # check_vma=False: the pipeline's custom_root tangent solve mixes device-varying and
     # replicated values, which the per-device loop never needs to track.
     local = jax.shard_map(
-        lambda rows: jax.lax.map(row_fn, rows), mesh=sharding.mesh, in_specs=spec, out_specs=spec, check_vma=False
+        lambda rows, constants: jax.lax.map(lambda row: row_fn(row, constants), rows),
+        mesh=sharding.mesh,
+        in_specs=(spec, PartitionSpec()),
+        out_specs=spec,
+        check_vma=False,
     )
-    return jax.jit(local, in_shardings=sharding, out_shardings=sharding)
+    return jax.jit(local, in_shardings=(sharding, replicated), out_shardings=sharding)
 
 
 def chunk_rows(n: int, chunk_size, n_devices: int) -> int:
@@ -76,6 +81,12 @@ def to_host(x: jax.Array) -> np.ndarray:
     return np.asarray(multihost_utils.process_allgather(x, tiled=True))
 
 
+@functools.lru_cache(maxsize=64)
+def _ignore_constants(row_fn: Callable) -> Callable:
+    """``row_fn`` of one row as a function of (row, constants) (cached: a stable key)."""
+    return lambda row, constants: row_fn(row)
+
+
 def batch_map(
     row_fn: Callable,
     inputs: Mapping[str, np.ndarray],
@@ -84,17 +95,21 @@ def batch_map(
     devices=None,
     progress: bool = False,
     desc: str = "chunks",
+    constants=None,
 ) -> dict[str, np.ndarray]:
     """``row_fn`` over the leading axis of ``inputs``, chunk by chunk.
 
     Args:
-        row_fn: a pure function of one row ``{name: array}`` returning ``{name: array}``;
-            it must be hashable and stable between calls for the compile cache to hit.
+        row_fn: a pure function of one row ``{name: array}`` (and, with ``constants``,
+            of the constants as a second argument) returning ``{name: array}``; it must
+            be hashable and stable between calls for the compile cache to hit.
         inputs: arrays with a common leading (batch) length n ≥ 1.
         chunk_size: rows per compiled call (see :func:`chunk_rows`). The last chunk is
             padded with copies of row 0, whose results are dropped.
         devices: JAX devices to shard over (default: all).
         progress: show a tqdm progress bar over chunks.
+        constants: a pytree of arrays that every row sees whole (replicated on every
+            device, copied once), e.g. first-order coefficients shared by all samples.
 
     Returns:
         ``{name: numpy array}`` with leading length n.
@@ -103,14 +118,16 @@ def batch_map(
     n = len(next(iter(inputs.values())))
     sharding = batch_sharding(devices)
     rows = chunk_rows(n, chunk_size, sharding.mesh.size)
-    fn = compiled(row_fn, sharding)
+    fn = compiled(row_fn if constants is not None else _ignore_constants(row_fn), sharding)
+    replicated = NamedSharding(sharding.mesh, PartitionSpec())
+    shared = jax.tree_util.tree_map(lambda c: to_device(np.asarray(c), replicated), {} if constants is None else constants)
     starts = range(0, n, rows)
     out: dict[str, np.ndarray] = {}
 
     def launch(start):
         index = np.arange(start, start + rows)
         index[index >= n] = 0  # padding rows repeat row 0
-        return fn({k: to_device(v[index], sharding) for k, v in inputs.items()})
+        return fn({k: to_device(v[index], sharding) for k, v in inputs.items()}, shared)
 
     def collect(start, result):
         stop = min(start + rows, n)

@@ -1,4 +1,5 @@
-"""Tolerance Monte Carlo: normal manufacturing and assembly deviations around a design.
+"""Tolerance Monte Carlo over the whole mesh cycle: normal manufacturing and assembly
+deviations around a design.
 
 Deviations (each normal with mean 0 and the given σ, independent):
 
@@ -6,14 +7,19 @@ Deviations (each normal with mean 0 and the given σ, independent):
 - ``thickness_flex`` / ``space_circular``: FS tooth thickness on r_1 and CS space width
   on r_2, mm, applied as profile shifts Δx = Δs / (2 m tan α) (so the tip and root radii
   move with them, as for a shift);
-- ``pitch_flex`` / ``pitch_circular``: single pitch deviations, mm of arc on r_1 / r_2: an
-  angular offset ε_k = Δ/r_1 of every FS tooth and ζ_k = Δ/r_2 of every CS space,
-  positive toward increasing φ, drawn per tooth;
-- ``roller_angle``: the four-roller contact angle β, rad (one value for all rollers).
+- ``pitch_flex`` / ``pitch_circular``: the position error of every FS tooth and of every
+  CS space, mm of arc on r_1 / r_2 (angular offsets ε_k = Δ/r_1 of the z_f teeth and
+  ζ_j = Δ/r_2 of the z_b spaces, positive toward increasing φ);
+- ``roller_angle``: the four-roller contact angle β, rad (all four rollers together);
+- ``rollers``: each of the four rollers' angle separately, rad;
+- ``runout``: the CS eccentricity, each component (x, y) of the CS centre offset, mm.
 
-With pitch errors the gear is no longer doubly symmetric, so each sample evaluates all z_f
-FS teeth at one wave-generator position, through the one per-tooth function
-:func:`swgjax.tooth_backlash` with the offsets ε_k (root) and ζ_k (CS space) as inputs.
+Every sample is judged over the full mesh cycle (every FS tooth against every CS space it
+meets, at every WG angle of the cycle's grid, :class:`swgjax.MeshCycle`), over the first
+WG revolution, and at the assembly position φ_w = 0 alone. The global deviations (w0,
+shifts, β, rollers) are applied exactly (``linearize="per_tooth"``) or to first order
+(``"all"``), the per-tooth ones (pitch, runout) to first order; the worst case over the
+cycle then separates by residue class (:mod:`swgjax._cycle_worst`).
 """
 
 from __future__ import annotations
@@ -23,14 +29,15 @@ import functools
 import math
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
-from .._backlash import tooth_backlash
+from .._cycle_worst import GLOBAL_TERMS, ROLLER_TERMS, AsBuiltErrors, cycle_worst, revolution_clearances, cycle_sensitivities
 from .._design import Design
 from .._geometry import geometry
+from .._mesh_cycle import MeshCycle
 from .._options import Options
-from .._summary import flank_summary, interfering
-from .._units import integer, number
+from .._units import CONTACT_TOL, integer, number
 from .._validate import validate_design
 from ._batch import all_leaves, invalid_designs, static_fields
 from ._batch_map import batch_map
@@ -39,14 +46,16 @@ from ._statistics import NAN_INTERVAL, Interval, clopper_pearson, mean_interval,
 
 @dataclasses.dataclass(frozen=True)
 class Tolerances:
-    """Standard deviations of the deviations (mm, except ``roller_angle`` in rad)."""
+    """Standard deviations of the deviations (mm, except the roller angles in rad)."""
 
     w0: float = 0.0  # wave-generator radial deformation w0, mm
     thickness_flex: float = 0.0  # FS tooth thickness on r_1, mm (via shift_flex)
     space_circular: float = 0.0  # CS space width on r_2, mm (via shift_circular)
-    pitch_flex: float = 0.0  # FS single pitch deviation, mm of arc on r_1
-    pitch_circular: float = 0.0  # CS single pitch deviation, mm of arc on r_2
-    roller_angle: float = 0.0  # four-roller β, rad
+    pitch_flex: float = 0.0  # position error of each FS tooth, mm of arc on r_1
+    pitch_circular: float = 0.0  # position error of each CS space, mm of arc on r_2
+    roller_angle: float = 0.0  # four-roller β (all four rollers together), rad
+    rollers: float = 0.0  # each roller's angle, independently, rad
+    runout: float = 0.0  # CS centre offset, each of its two components, mm
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -55,45 +64,68 @@ class Tolerances:
             except ValueError:
                 raise ValueError(f"tolerance {f.name}={getattr(self, f.name)!r} is invalid: allowed is a finite sigma >= 0") from None
 
+    def terms(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """The per-tooth and global error terms with σ > 0 (:mod:`swgjax._cycle_worst`)."""
+        tooth = (("root",) if self.pitch_flex else ()) + (("space",) if self.pitch_circular else ())
+        tooth += ("radial", "tangential") if self.runout else ()
+        sigma = {"deformation": self.w0, "shift_flex": self.thickness_flex, "shift_circular": self.space_circular}
+        sigma |= {"roller_angle": self.roller_angle} | {t: self.rollers for t in ROLLER_TERMS}
+        return tooth, tuple(t for t in GLOBAL_TERMS if sigma[t])
+
+
+SCOPES = ("cycle", "revolution", "position")
+"""Where the worst clearance is sought: the full mesh cycle, the first WG revolution from
+φ_w = 0, and the single WG position φ_w = 0."""
+
+LINEARIZE = ("per_tooth", "all")
+"""``per_tooth``: global deviations exact, per-tooth ones to first order; ``all``: every
+deviation to first order about the nominal design (one set of coefficients, fast)."""
+
 
 @dataclasses.dataclass(frozen=True)
 class ToleranceResult:
-    """Monte Carlo of n samples around ``design`` (NaN / −1 rows for invalid samples).
+    """Monte Carlo of n samples around ``design`` (NaN / −1 for invalid samples).
 
     Attributes:
-        design, tolerances, options, confidence: the inputs.
-        phi: (z_f,) FS tooth angles over the full circle, rad.
-        deviations: ``{name: (n,)}`` sampled Δw0, Δs_1, Δe_2 (mm), Δβ (rad), and
-            ``pitch_flex``/``pitch_circular``: (n, z_f) angular offsets ε, ζ (rad).
+        design, tolerances, options, confidence, cycle, linearize: the inputs.
+        phi: (z_f,) FS tooth angles at φ_w = 0, rad.
+        deviations: ``{name: array}`` sampled Δw0, Δs_1, Δe_2 (mm), Δβ (rad) (n,), the
+            roller angles ``rollers`` (n, 4) rad, the runout (n, 2) mm, and the angular
+            position errors ``pitch_flex`` (n, z_f) / ``pitch_circular`` (n, z_b), rad.
         valid, invalid: which samples were evaluated; (index, reason) of the others.
-        min_plus, min_minus, min_clearance: (n,) smallest clearance per flank / overall, mm.
-        interfering: (n,) teeth with interference on an engaged flank (−1 if invalid).
-        j_plus, j_minus: (n, z_f) per-tooth clearances, mm (NaN where not engaged).
+        worst: ``{scope: (n,)}`` smallest engaged clearance over each scope of
+            :data:`SCOPES`, both flanks, mm.
+        where: ``{scope: {"wg_angle", "tooth", "space", "side", "phi"}}`` where that
+            worst clearance occurs: WG angle φ_w (rad, from 0 within the full cycle), FS
+            tooth k, CS space j, flank (+1/−1) and the tooth's WG-frame angle φ (rad).
+        j_plus, j_minus: (n, z_f) per-tooth clearances at φ_w = 0, mm (NaN where not
+            engaged); interfering: (n,) teeth interfering there (−1 if invalid).
         nominal: the same quantities for zero deviations, as a dict.
-        probability: interference probability over valid samples, Wilson interval.
-        probability_exact: the same with the Clopper–Pearson interval.
-        mean: mean min clearance with a normal-theory interval (mm), over the valid
-            samples that have an engaged flank.
-        quantiles: ``{q: Interval}`` of the min clearance (order-statistic intervals).
+        probability, probability_exact: ``{scope: Interval}`` probability of
+            interference (worst < −CONTACT_TOL) over the valid samples, Wilson and
+            Clopper–Pearson.
+        mean, quantiles: of the full-cycle worst clearance (normal-theory interval;
+            ``{q: Interval}`` order-statistic intervals), over valid samples that engage.
     """
 
     design: Design
     tolerances: Tolerances
     options: Options
     confidence: float
+    cycle: MeshCycle
+    linearize: str
     phi: np.ndarray
     deviations: dict
     valid: np.ndarray
     invalid: list
-    min_plus: np.ndarray
-    min_minus: np.ndarray
-    min_clearance: np.ndarray
-    interfering: np.ndarray
+    worst: dict
+    where: dict
     j_plus: np.ndarray
     j_minus: np.ndarray
+    interfering: np.ndarray
     nominal: dict
-    probability: Interval
-    probability_exact: Interval
+    probability: dict
+    probability_exact: dict
     mean: Interval
     quantiles: dict
 
@@ -106,41 +138,23 @@ def full_circle(design: Design) -> np.ndarray:
     return 2 * math.pi * np.arange(design.z_flex) / design.z_flex
 
 
-@functools.lru_cache(maxsize=16)
-def _row_fn(static: tuple, options: Options):
-    """Per-sample clearances of all z_f teeth with their pitch offsets (cached per config).
-
-    A row holds the real design leaves and (z_f,) arrays ``phi`` (tooth angles, passed as
-    data so that nothing is constant-folded differently from :func:`swgjax.backlash`),
-    ``eps`` (FS root offsets) and ``zeta`` (CS space offsets), rad.
-    """
-
-    def row(x):
-        design = Design.unchecked(**dict(static), **{k: v for k, v in x.items() if k not in ("phi", "eps", "zeta")})
-        b = jax.vmap(lambda p, e, z: tooth_backlash(design, p, options, e, z))(x["phi"], x["eps"], x["zeta"])
-        plus = flank_summary(b.phi, b.j_plus, b.engaged_plus)
-        minus = flank_summary(b.phi, b.j_minus, b.engaged_minus)
-        bad = interfering(b.j_plus, b.engaged_plus) | interfering(b.j_minus, b.engaged_minus)
-        return {"j_plus": b.j_plus, "j_minus": b.j_minus, "min_plus": plus.min, "min_minus": minus.min, "interfering": bad.sum()}
-
-    return row
-
-
 def draw_deviations(design: Design, tolerances: Tolerances, n: int, seed: int) -> dict:
     """Normal deviates of every tolerance (``numpy.random.default_rng(seed)``).
 
-    Pitch deviations are returned as angular offsets (rad): (n, z_f) arrays.
+    Pitch deviations are returned as angular offsets (rad): (n, z_f) and (n, z_b).
     """
     rng = np.random.default_rng(seed)
-    t, z = tolerances, design.z_flex
+    t = tolerances
     g = geometry(design, np)
     return {
         "w0": rng.normal(0.0, t.w0, n),
         "thickness_flex": rng.normal(0.0, t.thickness_flex, n),
         "space_circular": rng.normal(0.0, t.space_circular, n),
         "roller_angle": rng.normal(0.0, t.roller_angle, n),
-        "pitch_flex": rng.normal(0.0, t.pitch_flex, (n, z)) / float(g.r1),
-        "pitch_circular": rng.normal(0.0, t.pitch_circular, (n, z)) / float(g.r2),
+        "pitch_flex": rng.normal(0.0, t.pitch_flex, (n, design.z_flex)) / float(g.r1),
+        "pitch_circular": rng.normal(0.0, t.pitch_circular, (n, design.z_circular)) / float(g.r2),
+        "rollers": rng.normal(0.0, t.rollers, (n, 4)),
+        "runout": rng.normal(0.0, t.runout, (n, 2)),
     }
 
 
@@ -155,7 +169,15 @@ def deviated_fields(design: Design, dev: dict) -> dict:
     }
 
 
-def _check_inputs(design, tolerances, samples, options, confidence) -> None:
+def global_deviations(design: Design, dev: dict, global_terms: tuple[str, ...]) -> np.ndarray:
+    """(n, R) the global deviations of ``global_terms`` in design units."""
+    fields = deviated_fields(design, dev)
+    columns = {f: fields[f] - getattr(design, f) for f in fields} | {t: dev["rollers"][:, i] for i, t in enumerate(ROLLER_TERMS)}
+    n = len(dev["w0"])
+    return np.stack([columns[t] for t in global_terms], -1) if global_terms else np.zeros((n, 0))
+
+
+def _check_inputs(design, tolerances, samples, options, confidence, positions, linearize) -> None:
     if not isinstance(design, Design) or any(np.ndim(getattr(design, f)) for f in ("module", "deformation")):
         raise ValueError(f"design={design!r} is invalid: allowed is one concrete swgjax.Design")
     validate_design(design)
@@ -166,26 +188,79 @@ def _check_inputs(design, tolerances, samples, options, confidence) -> None:
             "tolerances are all 0: the study would evaluate the nominal design n times; allowed is at "
             "least one sigma > 0 (see swgjax.Tolerances)"
         )
+    if tolerances.rollers and design.wave_generator != "four_roller":
+        raise ValueError(f"tolerance rollers={tolerances.rollers!r} needs a four_roller wave generator, not {design.wave_generator!r}: allowed is rollers=0")
     integer("samples", samples)
+    integer("positions", positions)
+    MeshCycle.of(design, positions)  # z_f a multiple of 4
+    if linearize not in LINEARIZE:
+        raise ValueError(f"linearize={linearize!r} is invalid: allowed are " + ", ".join(map(repr, LINEARIZE)))
     if not isinstance(options, Options) or not options.masked:
         raise ValueError(f"options={options!r} is invalid: allowed is a swgjax.Options with masked=True")
     if not (isinstance(confidence, (int, float)) and 0 < confidence < 1):
         raise ValueError(f"confidence={confidence!r} is invalid: allowed is 0 < confidence < 1")
 
 
-def _statistics(min_clearance, interfering_teeth, rows, confidence) -> dict:
-    """Interference probability (Wilson, Clopper–Pearson), mean and quantiles of the min."""
-    good = min_clearance[rows]
-    good = good[np.isfinite(good)]  # a sample without any engaged flank has no minimum
-    k_bad = int(np.sum(interfering_teeth[rows] > 0))
-    out = {"probability": NAN_INTERVAL, "probability_exact": NAN_INTERVAL, "mean": NAN_INTERVAL, "quantiles": {}}
-    if len(rows):
-        out["probability"] = wilson(k_bad, len(rows), confidence)
-        out["probability_exact"] = clopper_pearson(k_bad, len(rows), confidence)
-    if len(good):
-        out["mean"] = mean_interval(good, confidence)
-        out["quantiles"] = {q: quantile_interval(good, q, confidence) for q in QUANTILES}
-    return out
+def _combine(sens, sample: AsBuiltErrors, cycle: MeshCycle, tooth_terms, meetings) -> dict:
+    """Per-sample worst clearances (full cycle, first revolution, φ_w = 0) and where."""
+    worst = cycle_worst(sens, sample, cycle, tooth_terms)
+    rev = revolution_clearances(sens, sample, cycle, tooth_terms, meetings)  # (T, z_f, 2)
+    t, k, side = jnp.unravel_index(jnp.argmin(rev), rev.shape)
+    position = rev[0]  # φ_w = 0
+    bad = jnp.isfinite(position) & (position < -CONTACT_TOL)
+    return {
+        "cycle": worst.value,
+        "cycle_lobe": worst.lobe,
+        "cycle_grid": worst.grid,
+        "cycle_side": worst.side,
+        "cycle_tooth": worst.tooth,
+        "cycle_space": worst.space,
+        "revolution": rev[t, k, side],
+        "revolution_index": t,
+        "revolution_tooth": k,
+        "revolution_side": side,
+        "position": jnp.min(position),
+        "j": jnp.where(jnp.isfinite(position), position, jnp.nan),
+        "interfering": jnp.sum(jnp.any(bad, axis=-1)),
+    }
+
+
+@functools.lru_cache(maxsize=16)
+def _row_fn(static: tuple, options: Options, cycle: MeshCycle, tooth_terms: tuple, global_terms: tuple, linearize: str):
+    """Per-sample results (cached per configuration).
+
+    ``all``: a row is the sample's errors; the constants are the nominal coefficients.
+    ``per_tooth``: a row also holds the deviated design's real leaves and its (4,) roller
+    deviations; its coefficients are computed for that design.
+    """
+    meetings = cycle.meetings(1)
+    errors = ("root", "space", "runout")
+
+    if linearize == "all":
+
+        def row(x, constants):
+            sample = AsBuiltErrors(*(x[e] for e in errors), x["glob"])
+            return _combine(constants, sample, cycle, tooth_terms, meetings)
+
+    else:
+        rollers = any(t in ROLLER_TERMS for t in global_terms)
+
+        def row(x, _):
+            design = Design.unchecked(**dict(static), **{k: v for k, v in x.items() if k not in (*errors, "glob", "rollers")})
+            sens = cycle_sensitivities(design, cycle, options, tooth_terms, (), rollers=x["rollers"] if rollers else None)
+            return _combine(sens, AsBuiltErrors(*(x[e] for e in errors), jnp.zeros(0)), cycle, tooth_terms, meetings)
+
+    return row
+
+
+def _probabilities(worst: dict, rows, confidence) -> tuple[dict, dict]:
+    """{scope: Wilson} and {scope: Clopper–Pearson} of P(worst < −CONTACT_TOL)."""
+    wilson_, exact = {}, {}
+    for scope, w in worst.items():
+        k = int(np.sum(w[rows] < -CONTACT_TOL))
+        wilson_[scope] = wilson(k, len(rows), confidence) if len(rows) else NAN_INTERVAL
+        exact[scope] = clopper_pearson(k, len(rows), confidence) if len(rows) else NAN_INTERVAL
+    return wilson_, exact
 
 
 def tolerance_study(
@@ -196,28 +271,35 @@ def tolerance_study(
     seed: int = 0,
     options: Options = Options(),
     confidence: float = 0.95,
-    chunk_size: int = 1024,
+    positions: int = 4,
+    linearize: str = "per_tooth",
+    chunk_size: int = 256,
     devices=None,
     progress: bool = False,
 ) -> ToleranceResult:
-    """Monte Carlo of the min clearance and the interference probability under tolerances.
+    """Monte Carlo of the worst clearance over the mesh cycle and the interference
+    probability under tolerances.
 
     Args:
-        design: the nominal design (concrete, unbatched).
+        design: the nominal design (concrete, unbatched; z_f a multiple of 4).
         tolerances: the σ of each deviation (:class:`Tolerances`); at least one > 0.
         samples: number of Monte Carlo samples n ≥ 1.
         seed: seed of the normal deviates (numpy ``default_rng``).
         options: the backlash method and its settings (:class:`swgjax.Options`).
         confidence: level of every interval, in (0, 1).
+        positions: WG angles per FS pitch of tooth travel (:class:`swgjax.MeshCycle`):
+            the resolution in WG angle of every scope.
+        linearize: ``"per_tooth"`` (the global deviations exact per sample) or ``"all"``
+            (every deviation to first order about the nominal design; see :data:`LINEARIZE`).
         chunk_size, devices, progress: as for :func:`swgjax.sweep`.
 
     Samples whose deviated design is invalid (e.g. a pointed tooth) are reported by index
     and reason and left out of the statistics. The nominal design (zero deviations) is
-    evaluated by the same compiled call; its teeth in [0, π/2] equal
-    ``swgjax.backlash(design, options=options)`` bit for bit.
+    evaluated by the same compiled call.
     """
-    _check_inputs(design, tolerances, samples, options, confidence)
-    n, z = int(samples), design.z_flex
+    _check_inputs(design, tolerances, samples, options, confidence, positions, linearize)
+    n, cycle = int(samples), MeshCycle.of(design, positions)
+    tooth_terms, global_terms = tolerances.terms()
     dev = draw_deviations(design, tolerances, n, seed)
     values = deviated_fields(design, dev)
     invalid = invalid_designs(design, values)
@@ -225,37 +307,83 @@ def tolerance_study(
     valid[[i for i, _ in invalid]] = False
     rows = np.flatnonzero(valid)
 
-    # Row 0 is the nominal design (zero deviations), evaluated by the same compiled call.
-    leaves = all_leaves(design, values, n)
-    inputs = {k: np.concatenate([np.asarray(getattr(design, k), float)[None], v[rows]]) for k, v in leaves.items()}
-    inputs["phi"] = np.broadcast_to(full_circle(design), (len(rows) + 1, z))
-    inputs["eps"] = np.concatenate([np.zeros((1, z)), dev["pitch_flex"][rows]])
-    inputs["zeta"] = np.concatenate([np.zeros((1, z)), dev["pitch_circular"][rows]])
-    row = _row_fn(static_fields(design), options)
-    out = batch_map(row, inputs, chunk_size=chunk_size, devices=devices, progress=progress, desc="tolerance")
-    nominal = {k: v[0] for k, v in out.items()}
-    nominal["min_clearance"] = float(np.fmin(nominal["min_plus"], nominal["min_minus"]))
+    def with_nominal(x):  # row 0 is the nominal design (zero deviations)
+        x = np.asarray(x, float)
+        return np.concatenate([np.zeros((1,) + x.shape[1:]), x[rows]])
 
-    def full(name, fill, dtype=float):
-        a = np.full((n,) + out[name].shape[1:], fill, dtype)
-        a[rows] = out[name][1:]
+    inputs = {"root": with_nominal(dev["pitch_flex"]), "space": with_nominal(dev["pitch_circular"]), "runout": with_nominal(dev["runout"])}
+    constants = {}  # per_tooth: each row computes its own coefficients
+    if linearize == "all":
+        inputs["glob"] = with_nominal(global_deviations(design, dev, global_terms))
+        constants = jax.jit(cycle_sensitivities, static_argnums=(1, 2, 3, 4))(design, cycle, options, tooth_terms, global_terms)
+    else:
+        leaves = all_leaves(design, values, n)
+        inputs |= {k: np.concatenate([np.asarray(getattr(design, k), float)[None], v[rows]]) for k, v in leaves.items()}
+        inputs["rollers"] = with_nominal(dev["rollers"])
+    row = _row_fn(static_fields(design), options, cycle, tooth_terms, global_terms, linearize)
+    out = batch_map(row, inputs, chunk_size=chunk_size, devices=devices, progress=progress, desc="tolerance", constants=constants)
+    return _result(design, tolerances, options, confidence, cycle, linearize, dev, valid, invalid, rows, out)
+
+
+def _where(cycle: MeshCycle, out: dict) -> dict:
+    """Where each sample's worst clearance occurs, per scope (host side)."""
+    meetings = cycle.meetings(1)
+    q = cycle.local_angles()
+    tooth, space, lobe, grid = (out[f"cycle_{f}"] for f in ("tooth", "space", "lobe", "grid"))
+    wg = cycle.meeting_angle(tooth, space, lobe, grid)
+    phi = 2 * math.pi * tooth / cycle.z_flex - wg * cycle.z_circular / cycle.z_flex
+    t, k = out["revolution_index"], out["revolution_tooth"]
+    return {
+        "cycle": {"wg_angle": wg, "tooth": tooth, "space": space, "side": 1 - 2 * out["cycle_side"], "phi": phi},
+        "revolution": {
+            "wg_angle": cycle.wg_angle(t),
+            "tooth": k,
+            "space": meetings["space"][t, k],
+            "side": 1 - 2 * out["revolution_side"],
+            "phi": meetings["phi"][t, k],
+        },
+        "local_angle": q[grid],
+    }
+
+
+def _result(design, tolerances, options, confidence, cycle, linearize, dev, valid, invalid, rows, out) -> ToleranceResult:
+    n = len(valid)
+
+    def full(x, fill, dtype=float):
+        a = np.full((n,) + x.shape[1:], fill, dtype)
+        a[rows] = x[1:]
         return a
 
-    res = {k: full(k, np.nan) for k in ("min_plus", "min_minus", "j_plus", "j_minus")}
-    res["interfering"] = full("interfering", -1, np.int64)
-    res["min_clearance"] = np.fmin(res["min_plus"], res["min_minus"])
+    raw = {k: np.asarray(v) for k, v in out.items()}
+    where_all = _where(cycle, raw)
+    worst = {scope: full(np.where(np.isfinite(raw[scope]), raw[scope], np.nan), np.nan) for scope in SCOPES}
+    where = {scope: {k: full(np.asarray(v, float), np.nan) for k, v in where_all[scope].items()} for scope in ("cycle", "revolution")}
+    j = full(raw["j"], np.nan)
+    nominal = {scope: float(worst_scope[0]) if np.isfinite(worst_scope[0]) else math.nan for scope, worst_scope in ((s, raw[s]) for s in SCOPES)}
+    nominal |= {"j_plus": raw["j"][0, :, 0], "j_minus": raw["j"][0, :, 1], "interfering": int(raw["interfering"][0])}
+    nominal["where"] = {scope: {k: v[0] for k, v in where_all[scope].items()} for scope in ("cycle", "revolution")}
+    probability, probability_exact = _probabilities(worst, np.flatnonzero(valid), confidence)
+    good = worst["cycle"][valid]
+    good = good[np.isfinite(good)]
     return ToleranceResult(
         design=design,
         tolerances=tolerances,
         options=options,
         confidence=confidence,
+        cycle=cycle,
+        linearize=linearize,
         phi=full_circle(design),
         deviations=dev,
         valid=valid,
         invalid=invalid,
+        worst=worst,
+        where=where,
+        j_plus=j[..., 0],
+        j_minus=j[..., 1],
+        interfering=full(raw["interfering"], -1, np.int64),
         nominal=nominal,
-        **res,
-        **_statistics(res["min_clearance"], res["interfering"], rows, confidence),
+        probability=probability,
+        probability_exact=probability_exact,
+        mean=mean_interval(good, confidence) if len(good) else NAN_INTERVAL,
+        quantiles={q: quantile_interval(good, q, confidence) for q in QUANTILES} if len(good) else {},
     )
-
-
