@@ -37,6 +37,12 @@ Example (every table and key is optional; the values shown are the defaults)::
     seed = 0
     fidelity = "analytic"   # or "fem": then the FE stage of the [fem] table
 
+    [robust]                # tolerance-aware objective (not by default), see docs/robust.md
+    # w0 = 0.002            # sigmas as in swgjax tolerance (mm; roller_angle_deg, rollers_deg in deg)
+    # pitch_flex = 0.002
+    # samples = 256         # as-built gears per evaluation (common random numbers)
+    # p_max = 0.01          # allowed interference probability over the full mesh cycle
+
     [fem]                   # the FE stage (fidelity = "fem"), see docs/optim.md
     resolution = "default"  # mesh of the FE objective: coarse, default, fine
     final_resolution = "fine"  # mesh of the final FE check of both optima
@@ -57,9 +63,10 @@ import swgjax
 from ._driver import Settings
 from ._objective import Objective
 from ._optimize import FESettings
+from ._robust import Robust
 from ._space import COEFFICIENT_KEYS, DEFAULT_BOUNDS, Space, coefficient_bounds, make_space
 
-_TABLES = ("variables", "backlash", "objective", "optimizer", "fem")
+_TABLES = ("variables", "backlash", "objective", "optimizer", "fem", "robust")
 STARTS = ("zero", "conjugate")
 """The starts of a flank modification: ``zero`` (the involute) or ``conjugate`` (the
 conjugate CS space of the base design, fitted by K coefficients; circular only)."""
@@ -113,13 +120,26 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
     moved = [k for k in _MOVED if k in objective]
     if moved:
         raise ValueError(f"[objective]: {', '.join(moved)} moved to the [backlash] table (swgjax.Options): write them there")
-    objective = _fields(Objective, objective, "objective", hidden=("options",))
-    objective = Objective(**objective, options=backlash_options(values.get("backlash", {})))
+    objective = _fields(Objective, objective, "objective", hidden=("options", "robust"))
+    robust = robust_from_table(values["robust"]) if "robust" in values else None
+    objective = Objective(**objective, options=backlash_options(values.get("backlash", {})), robust=robust)
     space = make_space(_start(base, starts, objective), variables)
     space.from_box(space.values(space.base))  # every start strictly inside its bounds
     settings = Settings(**_fields(Settings, dict(values.get("optimizer", {})), "optimizer"))
+    if robust is not None and settings.fidelity != "analytic":
+        raise ValueError(f"[robust] needs [optimizer] fidelity = \"analytic\", not {settings.fidelity!r}: the FE objective holds one WG position")
     fem = FESettings(**_fields(FESettings, dict(values.get("fem", {})), "fem"))
     return Config(space, objective, settings, fem)
+
+
+def robust_from_table(table: dict) -> Robust:
+    """The :class:`optim.Robust` of a ``[robust]`` table: the sigmas under the keys of
+    ``swgjax tolerance`` (file units, see :meth:`swgjax.Tolerances.from_table`) and the
+    fields of :class:`optim.Robust` (lengths in mm)."""
+    settings = {f.name for f in dataclasses.fields(Robust)} - {"tolerances"}
+    sigmas = {k: v for k, v in table.items() if k not in settings}
+    tolerances = swgjax.Tolerances.from_table(sigmas, "[robust]") if sigmas else Robust().tolerances
+    return Robust(tolerances=tolerances, **{k: v for k, v in table.items() if k in settings})
 
 
 def _variables(table: dict) -> tuple[dict, dict]:

@@ -19,7 +19,7 @@ import numpy as np
 import swgjax
 
 from ._driver import REASONS, Settings, evaluate, run
-from ._objective import Objective, between_clearances, teeth_terms, total
+from ._objective import Objective, design_terms, total
 from ._result import Result, Runs, Stage, optimality
 from ._space import Space
 from ._teeth import Teeth, clearances, fe_options
@@ -73,7 +73,7 @@ class Loss:
     def __call__(self, u, space: Space):
         t = self.clearances(u, space)
         design = space.design(space.to_box(u))
-        terms = teeth_terms(t, design, self.objective, between_clearances(design, self.objective, self.fem))
+        terms = design_terms(t, design, self.objective, self.fem)
         return total(terms, self.objective), (terms, t)
 
 

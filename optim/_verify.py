@@ -3,6 +3,7 @@ by the analytic backlash (:func:`verify`) or the nonlinear FE model (:func:`fe_v
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -115,3 +116,56 @@ def between_teeth(design, options: swgjax.Options = VERIFY_OPTIONS, positions: i
     plus = swgjax.flank_summary(np.asarray(b.phi), np.asarray(b.j_plus), np.asarray(b.engaged_plus))
     minus = swgjax.flank_summary(np.asarray(b.phi), np.asarray(b.j_minus), np.asarray(b.engaged_minus))
     return Between(float(plus.min) * UM, float(np.degrees(plus.argmin_phi)), float(minus.min) * UM, float(np.degrees(minus.argmin_phi)), positions)
+
+
+class RobustCheck(NamedTuple):
+    """An independent Monte Carlo of a design's interference over the full mesh cycle
+    (fresh numpy samples, not the optimizer's), clearances in µm."""
+
+    samples: int  # fresh as-built gears
+    seed: int  # their numpy seed
+    p_max: float  # the requirement
+    interfering: int  # samples with worst clearance < 0 over the full cycle
+    ambiguous: int  # samples with 0 ≤ worst < linearization (could flip to interfering)
+    probability: Interval  # Clopper–Pearson of (interfering + ambiguous)/samples (conservative)
+    median_worst: float  # median worst clearance over the full cycle, µm
+    quantile_worst: float  # its p_max-quantile, µm
+    linearization: float  # max |worst(all linear) − worst(global deviations exact)| on the first check samples, µm
+    check_samples: int
+
+    @property
+    def passed(self) -> bool:
+        """The upper Clopper–Pearson bound is ≤ p_max."""
+        return self.probability.high <= self.p_max
+
+
+def robust_check(design, robust, options: swgjax.Options = swgjax.Options(), *, samples: int = 100_000, seed: int = 1, check: int = 2000, positions: int | None = None) -> RobustCheck:
+    """Independent Monte Carlo (:func:`swgjax.tolerance_study`) of ``design`` under the
+    tolerances of ``robust`` (an :class:`optim.Robust`): ``samples`` fresh gears from numpy
+    seed ``seed`` (the optimizer draws from ``jax.random``), every deviation to first order
+    (``linearize="all"``), at ``positions`` WG angles per pitch (default: the robust
+    model's); the first ``check`` samples are re-run with the global deviations exact,
+    and the largest difference bounds which samples count as possibly interfering."""
+    positions = robust.positions if positions is None else positions
+    study = functools.partial(swgjax.tolerance_study, design, robust.tolerances, seed=seed, options=options, positions=positions)
+    fast = study(samples, linearize="all")
+    exact = study(min(check, samples), linearize="per_tooth")
+    worst, reference = fast.worst["cycle"], exact.worst["cycle"]
+    both = np.isfinite(reference) & np.isfinite(worst[: len(reference)])
+    bound = float(np.max(np.abs(worst[: len(reference)][both] - reference[both]))) if both.any() else 0.0
+    valid = fast.valid & np.isfinite(worst)
+    bad = int(np.sum(worst[valid] < -swgjax.CONTACT_TOL))
+    near = int(np.sum((worst[valid] >= -swgjax.CONTACT_TOL) & (worst[valid] < bound)))
+    n = int(valid.sum())
+    return RobustCheck(
+        samples=n,
+        seed=seed,
+        p_max=robust.p_max,
+        interfering=bad,
+        ambiguous=near,
+        probability=swgjax.clopper_pearson(bad + near, n, 0.95),
+        median_worst=float(np.median(worst[valid])) * UM,
+        quantile_worst=float(np.quantile(worst[valid], robust.p_max)) * UM,
+        linearization=bound * UM,
+        check_samples=int(both.sum()),
+    )

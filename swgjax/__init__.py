@@ -30,6 +30,7 @@ from ._cycle_worst import cycle_brute_force as cycle_brute_force
 from ._cycle_worst import cycle_sensitivities as cycle_sensitivities
 from ._cycle_worst import cycle_softmin as cycle_softmin
 from ._cycle_worst import cycle_worst as cycle_worst
+from ._cycle_worst import linear_overlap as linear_overlap
 from ._cycle_worst import pairs_worst as pairs_worst
 from ._cycle_worst import revolution_clearances as revolution_clearances
 from ._conjugate import ConjugateSpace as ConjugateSpace
@@ -108,6 +109,9 @@ _LAZY = {
     "sample": "swgjax._sweep",
     "sweep": "swgjax._sweep",
     "tolerance_study": "swgjax._sweep",
+    "Interval": "swgjax._sweep._statistics",
+    "clopper_pearson": "swgjax._sweep._statistics",
+    "wilson": "swgjax._sweep._statistics",
 }
 """Public names whose modules import scipy, matplotlib, ezdxf or the FEM: loaded on first use."""
 

@@ -25,7 +25,7 @@ from ._cli_common import (
 from ._io import design_to_dict
 from ._options import PRESETS, Options
 from ._summary import flank_summary, interference_zones
-from ._units import DEG, UM
+from ._units import DEG
 
 ARTIFACTS = {
     "compare.json": "the per-tooth results (as --json)",

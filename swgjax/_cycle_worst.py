@@ -150,19 +150,19 @@ def cycle_sensitivities(
 
 
 def space_terms(sens: CycleSensitivity, sample: AsBuiltErrors, tooth_terms: tuple[str, ...]):
-    """(L, Q, 2, z_b) CS-side first-order terms b ζ_j + α e_r,j + β e_t,j of every space,
-    and (L, Q, 2) the FS coefficient a (0 if ``root`` is not a term)."""
+    """(L, Q, 2, z_b) CS-side first-order terms b ζ_j + α e_r,j + β e_t,j of every space
+    (None without CS terms), and (L, Q, 2) the FS coefficient a (0 without ``root``)."""
     z_b = sample.space.shape[-1]
     psi = 2 * jnp.pi * jnp.arange(z_b) / z_b
     u_r, u_t = _unit(psi)
     per_space = {"space": sample.space, "radial": u_r @ sample.runout, "tangential": u_t @ sample.runout}
-    total = jnp.zeros(sens.value.shape + (z_b,))
-    a = jnp.zeros(sens.value.shape)
+    total, a = None, jnp.zeros(sens.value.shape)
     for i, name in enumerate(tooth_terms):
         if name == "root":
             a = sens.tooth[..., i]
         else:
-            total = total + sens.tooth[..., i, None] * per_space[name]
+            term = sens.tooth[..., i, None] * per_space[name]
+            total = term if total is None else total + term
     return total, a
 
 
@@ -209,11 +209,14 @@ def cycle_worst(sens: CycleSensitivity, sample: AsBuiltErrors, cycle: MeshCycle,
     (exact for the first-order model; see the module docstring)."""
     G = cycle.classes
     cs, a = space_terms(sens, sample, tooth_terms)
-    cs = _classes(cs, G)  # (L, Q, 2, z_b/G, G)
-    cs_min, cs_arg = jnp.min(cs, axis=-2), jnp.argmin(cs, axis=-2)  # (L, Q, 2, G)
     shift = jnp.asarray(_lobe_shift(cycle))  # (L, G)
-    cs_min = jnp.take_along_axis(cs_min, shift[:, None, None, :], -1)
-    cs_arg = jnp.take_along_axis(cs_arg, shift[:, None, None, :], -1)
+    if cs is None:  # every space of a class is alike: report its first
+        cs_min, cs_arg = 0.0, jnp.zeros(a.shape + (G,), int)
+    else:
+        cs = _classes(cs, G)  # (L, Q, 2, z_b/G, G)
+        cs_min, cs_arg = jnp.min(cs, axis=-2), jnp.argmin(cs, axis=-2)  # (L, Q, 2, G)
+        cs_min = jnp.take_along_axis(cs_min, shift[:, None, None, :], -1)
+        cs_arg = jnp.take_along_axis(cs_arg, shift[:, None, None, :], -1)
     eps = _classes(sample.root, G)  # (z_f/G, G)
     low, high = jnp.min(eps, 0), jnp.max(eps, 0)
     use_low = a[..., None] >= 0
@@ -227,16 +230,17 @@ def cycle_worst(sens: CycleSensitivity, sample: AsBuiltErrors, cycle: MeshCycle,
     return Worst(total.reshape(-1)[flat], lobe, grid, side, tooth, space)
 
 
-def revolution_clearances(sens: CycleSensitivity, sample: AsBuiltErrors, cycle: MeshCycle, tooth_terms, meetings: dict):
-    """(T, z_f, 2) first-order clearances (mm, +inf where not engaged) of every tooth at
-    every WG angle of ``meetings`` (:meth:`MeshCycle.meetings`)."""
+def revolution_clearances(sens: CycleSensitivity, sample: AsBuiltErrors, cycle: MeshCycle, tooth_terms, meetings: dict, masked: bool = True):
+    """(T, z_f, 2) first-order clearances (mm; with ``masked`` +inf where not engaged) of
+    every tooth at every WG angle of ``meetings`` (:meth:`MeshCycle.meetings`, or any
+    arrays ``lobe``, ``grid``, ``space``, ``tooth`` of one shape)."""
     cs, a = space_terms(sens, sample, tooth_terms)
     lobe = jnp.asarray(meetings["lobe"] % 2)
     grid = jnp.asarray(meetings["grid"])
     space = jnp.asarray(meetings["space"])
     k = jnp.asarray(meetings["tooth"])
-    base = _base(sens, sample)
-    return base[lobe, grid] + a[lobe, grid] * sample.root[k][..., None] + cs[lobe, grid, :, space]  # (T, z_f, 2)
+    value = _base(sens, sample, masked)[lobe, grid] + a[lobe, grid] * sample.root[k][..., None]  # (T, z_f, 2)
+    return value if cs is None else value + cs[lobe, grid, :, space]
 
 
 def pairs_worst(sens: CycleSensitivity, sample: AsBuiltErrors, cycle: MeshCycle, tooth_terms) -> jax.Array:
@@ -249,7 +253,8 @@ def pairs_worst(sens: CycleSensitivity, sample: AsBuiltErrors, cycle: MeshCycle,
     out = jnp.inf
     for lobe in range(2):
         meets = jnp.asarray((j - k - lobe * (cycle.difference // 2)) % G == 0)  # (z_f, z_b)
-        v = _base(sens, sample)[lobe][..., None, None] + a[lobe][..., None, None] * sample.root[:, None] + cs[lobe][..., None, :]
+        v = _base(sens, sample)[lobe][..., None, None] + a[lobe][..., None, None] * sample.root[:, None]
+        v = v if cs is None else v + cs[lobe][..., None, :]
         v = jnp.where(meets, v, jnp.inf)
         out = jnp.minimum(out, jnp.min(v))
     return out
@@ -264,9 +269,12 @@ def cycle_softmin(sens: CycleSensitivity, sample: AsBuiltErrors, cycle: MeshCycl
     """
     G = cycle.classes
     cs, a = space_terms(sens, sample, tooth_terms)
-    cs_lse = jax.nn.logsumexp(-_classes(cs, G) / tau, axis=-2)  # (L, Q, 2, G)
-    shift = jnp.asarray(_lobe_shift(cycle))
-    cs_lse = jnp.take_along_axis(cs_lse, shift[:, None, None, :], -1)
+    if cs is None:  # z_b/G equal terms exp(0)
+        cs_lse = math.log(cycle.z_circular // G)
+    else:
+        cs_lse = jax.nn.logsumexp(-_classes(cs, G) / tau, axis=-2)  # (L, Q, 2, G)
+        shift = jnp.asarray(_lobe_shift(cycle))
+        cs_lse = jnp.take_along_axis(cs_lse, shift[:, None, None, :], -1)
     eps = _classes(sample.root, G)  # (z_f/G, G)
     fs_lse = jax.nn.logsumexp(-a[..., None, None] * eps / tau, axis=-2)  # (L, Q, 2, G)
     terms = -_base(sens, sample, masked=False)[..., None] / tau + log_weight[..., None] + fs_lse + cs_lse

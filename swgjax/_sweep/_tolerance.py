@@ -64,6 +64,20 @@ class Tolerances:
             except ValueError:
                 raise ValueError(f"tolerance {f.name}={getattr(self, f.name)!r} is invalid: allowed is a finite sigma >= 0") from None
 
+    @classmethod
+    def from_table(cls, table: dict, where: str) -> "Tolerances":
+        """Tolerances from a config table in file units: the field names, the angles as
+        ``roller_angle_deg`` and ``rollers_deg`` in degrees; errors name ``where``."""
+        keys = {f.name + ("_deg" if f.name in _ANGLES else ""): f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(table) - set(keys))
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}: allowed are {', '.join(keys)}")
+        sigmas = {}
+        for key, value in table.items():
+            number(f"{where} {key}", value, low=0.0, unit="deg" if key.endswith("_deg") else "mm")
+            sigmas[keys[key]] = math.radians(value) if key.endswith("_deg") else float(value)
+        return cls(**sigmas)
+
     def terms(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """The per-tooth and global error terms with σ > 0 (:mod:`swgjax._cycle_worst`)."""
         tooth = (("root",) if self.pitch_flex else ()) + (("space",) if self.pitch_circular else ())
@@ -72,6 +86,8 @@ class Tolerances:
         sigma |= {"roller_angle": self.roller_angle} | {t: self.rollers for t in ROLLER_TERMS}
         return tooth, tuple(t for t in GLOBAL_TERMS if sigma[t])
 
+
+_ANGLES = ("roller_angle", "rollers")  # the σ given in degrees in files
 
 SCOPES = ("cycle", "revolution", "position")
 """Where the worst clearance is sought: the full mesh cycle, the first WG revolution from

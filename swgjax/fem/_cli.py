@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 from .._cli_common import (
     NOT_ENGAGED,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from .._cli_common import NOT_ENGAGED, json_list, table, um
 from .._io import design_to_dict

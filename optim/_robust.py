@@ -1,0 +1,186 @@
+"""Tolerance-aware objective: the design terms over a fixed batch of as-built gears.
+
+With a :class:`Robust` in the objective (the ``[robust]`` table), each evaluation
+
+1. computes the first-order coefficients of the clearances on the mesh-cycle grid at the
+   current design (:func:`swgjax.cycle_sensitivities`: per-tooth pitch and runout terms,
+   the global deviations w0, shifts, β, rollers);
+2. draws S as-built gears from a fixed PRNG key (common random numbers: the same
+   standard normals at every design and step, so the objective and its gradient are
+   deterministic), scaled by the tolerances;
+3. averages the per-tooth design terms (uniformity, engagement, contact, mean, play) over
+   the S gears, each evaluated at φ_w = 0 with its own errors (the expected terms), and
+4. adds a smoothed chance constraint on interference over the whole mesh cycle: with
+   W_s the soft minimum of every engaged clearance of gear s over the full cycle
+   (:func:`swgjax.cycle_softmin`), the smoothed probability P̂(t) = mean_s σ((t − W_s)/w)
+   (a logistic of width w) and t_p its smoothed p-quantile, P̂(t_p) = p, the constraint
+   P̂(0) ≤ p is t_p ≥ 0 (P̂ rises with t), and the term is ``chance`` = H(−t_p), H the
+   smooth squared hinge of the ``interference`` term. Unlike a penalty on P̂ itself it
+   has a useful gradient far from feasibility: dt_p is the σ′-weighted mean of the dW_s
+   of the gears near the quantile.
+
+The level p is the largest k/S whose Clopper–Pearson upper bound (95 %) is ≤ p_max
+(:meth:`Robust.level`): the optimizer's own S gears must show p ≤ p_max with confidence,
+not only on average. Everything is µm-based, like the other terms.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy.stats import beta
+
+import swgjax
+
+from ._terms import hinge, smooth_step, teeth_terms
+from ._teeth import UM, Teeth
+
+ROBUST_TERMS = ("uniformity", "engagement", "mean", "play", "contact")
+"""The per-tooth terms that become expectations over the as-built gears."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Robust:
+    """The ``[robust]`` table: tolerances, the sample batch and the chance constraint.
+
+    Attributes:
+        tolerances: σ of every deviation (:class:`swgjax.Tolerances`, mm and rad).
+        samples: S, as-built gears per evaluation (common random numbers).
+        seed: PRNG seed of their standard normals (``jax.random``; fixed per run).
+        p_max: the allowed interference probability over the full mesh cycle.
+        positions: WG angles per FS pitch of the cycle model (:class:`swgjax.MeshCycle`).
+        tau: soft-minimum temperature over the cycle, mm.
+        width: width w of the smoothed interference indicator σ(−W/w), mm.
+    """
+
+    tolerances: swgjax.Tolerances = swgjax.Tolerances(w0=0.002, pitch_flex=0.002)
+    samples: int = 256
+    seed: int = 0
+    p_max: float = 0.01
+    positions: int = 4
+    tau: float = 2e-4
+    width: float = 5e-4
+
+    def __post_init__(self):
+        if not isinstance(self.tolerances, swgjax.Tolerances):
+            raise ValueError(f"[robust] tolerances={self.tolerances!r} is invalid: allowed is a swgjax.Tolerances")
+        if not any(getattr(self.tolerances, f.name) for f in dataclasses.fields(swgjax.Tolerances)):
+            raise ValueError("[robust] tolerances are all 0: allowed is at least one sigma > 0")
+        swgjax.check_integer("[robust] samples", self.samples, 2)
+        swgjax.check_integer("[robust] seed", self.seed, 0)
+        swgjax.check_integer("[robust] positions", self.positions, 1)
+        if not (isinstance(self.p_max, (int, float)) and 0 < self.p_max < 1):
+            raise ValueError(f"[robust] p_max={self.p_max!r} is invalid: allowed is 0 < p_max < 1")
+        for key in ("tau", "width"):
+            swgjax.check_number(f"[robust] {key}", getattr(self, key), low=0.0, low_open=True, unit="mm")
+
+    def cycle(self, design) -> swgjax.MeshCycle:
+        return swgjax.MeshCycle.of(design, self.positions)
+
+    def level(self) -> float:
+        """p = k/S for the largest k whose 95 % Clopper–Pearson upper bound is ≤ p_max
+        (at least 0.5/S: the constraint then asks for the sample's minimum)."""
+        k = 0
+        while k + 1 < self.samples and beta.ppf(0.975, k + 2, self.samples - k - 1) <= self.p_max:
+            k += 1
+        return max(k, 0.5) / self.samples
+
+
+def crn_errors(design, robust: Robust) -> swgjax.AsBuiltErrors:
+    """The S as-built gears of ``robust`` for ``design`` (batched, leading axis S).
+
+    The standard normals come from ``jax.random.key(robust.seed)`` and are the same at
+    every design; they are scaled by the tolerances in the design's units (so the
+    conversion follows a traced module or pressure angle).
+    """
+    t = robust.tolerances
+    tooth_terms, global_terms = t.terms()
+    g = swgjax.geometry(design)
+    S, z_f, z_b = robust.samples, design.z_flex, design.z_circular
+    keys = jax.random.split(jax.random.key(robust.seed), 4)
+    m, tan_a = design.module, jnp.tan(design.pressure_angle)
+    scale = {
+        "deformation": t.w0 / m,
+        "shift_flex": t.thickness_flex / (2 * m * tan_a),
+        "shift_circular": t.space_circular / (2 * m * tan_a),
+        "roller_angle": t.roller_angle,
+    } | {name: t.rollers for name in swgjax.GLOBAL_TERMS[4:]}
+    glob = jax.random.normal(keys[3], (S, len(global_terms)))
+    glob = glob * jnp.stack([jnp.asarray(scale[n], float) for n in global_terms]) if global_terms else glob
+    return swgjax.AsBuiltErrors(
+        root=jax.random.normal(keys[0], (S, z_f)) * t.pitch_flex / g.r1,
+        space=jax.random.normal(keys[1], (S, z_b)) * t.pitch_circular / g.r2,
+        runout=jax.random.normal(keys[2], (S, 2)) * t.runout,
+        glob=glob,
+    )
+
+
+def sample_teeth(sens: swgjax.CycleSensitivity, errors: swgjax.AsBuiltErrors, cycle: swgjax.MeshCycle, tooth_terms) -> Teeth:
+    """The clearances (µm) of one as-built gear's teeth 0 ≤ φ_k ≤ π/2 at φ_w = 0, to
+    first order: tooth k meets space k on the cycle grid at index M + kN."""
+    k = np.arange(cycle.z_flex // 4 + 1)
+    grid = cycle.half_grid + k * cycle.positions
+    meetings = {"lobe": np.zeros_like(k), "grid": grid, "space": k, "tooth": k}
+    j = swgjax.revolution_clearances(sens, errors, cycle, tooth_terms, meetings, masked=False)  # (K, 2), mm
+    overlap = swgjax.linear_overlap(sens, errors)[0, grid]
+    phi = 2 * math.pi * k / cycle.z_flex
+    return Teeth(jnp.asarray(phi), j[:, 0] * UM, j[:, 1] * UM, overlap[:, 0] * UM, overlap[:, 1] * UM)
+
+
+def _cycle_samples(design, objective):
+    """The S as-built gears' soft-minimum clearance over the full cycle W_s (mm), and per
+    gear its first-order clearances at φ_w = 0 (:func:`sample_teeth`)."""
+    robust: Robust = objective.robust
+    tooth_terms, global_terms = robust.tolerances.terms()
+    cycle = robust.cycle(design)
+    sens = swgjax.cycle_sensitivities(design, cycle, objective.options, tooth_terms, global_terms)
+    delta = objective.engage_width
+
+    def one(e):
+        weight = smooth_step((swgjax.linear_overlap(sens, e) + delta) / delta)
+        log_weight = jnp.log(jnp.maximum(weight, 1e-300))  # 0 weight: no gradient, exp → 0
+        return swgjax.cycle_softmin(sens, e, cycle, tooth_terms, robust.tau, log_weight), sample_teeth(sens, e, cycle, tooth_terms)
+
+    return jax.vmap(one)(crn_errors(design, robust))
+
+
+def smoothed_probability(worst, t, robust: Robust) -> jax.Array:
+    """P̂(t) = mean_s σ((t − W_s)/w) of the soft minima ``worst`` (S,), mm."""
+    return jnp.mean(jax.nn.sigmoid((t - worst) / robust.width))
+
+
+def smoothed_quantile(worst, robust: Robust, level: float) -> jax.Array:
+    """t with P̂(t) = ``level`` (mm), differentiable in ``worst`` (implicit function).
+
+    Bisection on the stopped values finds the root; one Newton step with live ``worst``
+    then carries the exact implicit derivative dt/dW_s = σ′_s / Σ σ′.
+    """
+    w = jax.lax.stop_gradient(worst)
+    lo, hi = jnp.min(w) - 40 * robust.width, jnp.max(w) + 40 * robust.width
+
+    def bisect(_, bounds):
+        lo, hi = bounds
+        mid = (lo + hi) / 2
+        low = smoothed_probability(w, mid, robust) < level
+        return jnp.where(low, mid, lo), jnp.where(low, hi, mid)
+
+    lo, hi = jax.lax.fori_loop(0, 100, bisect, (lo, hi))
+    t = jax.lax.stop_gradient((lo + hi) / 2)
+    slope = jax.grad(smoothed_probability, argnums=1)(w, t, robust)
+    return t - (smoothed_probability(worst, t, robust) - level) / slope
+
+
+def robust_terms(design, objective) -> dict:
+    """{term: value} of the robust objective (module docstring) at ``design`` (traced):
+    the expected :data:`ROBUST_TERMS` and ``chance`` (µm-based)."""
+    robust: Robust = objective.robust
+    worst, teeth = _cycle_samples(design, objective)
+    per_sample = jax.vmap(lambda t: teeth_terms(t, design, objective))(teeth)
+    out = {n: jnp.mean(v) for n, v in per_sample.items() if n in ROBUST_TERMS}
+    t = smoothed_quantile(worst, robust, robust.level())
+    out["chance"] = hinge(-t * UM, objective.softness * UM)
+    return out
