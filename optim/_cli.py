@@ -21,7 +21,8 @@ from swgjax import cli
 from ._config import config_from_dict, load_config
 from ._optimize import optimize
 from ._result import Result
-from ._verify import Between, Verification, between_teeth, verify
+from ._robust import crn_summary
+from ._verify import Between, RobustCheck, Verification, between_teeth, robust_check, verify
 
 ARTIFACTS = {
     "design.toml": "the final design (readable by --design)",
@@ -165,6 +166,25 @@ def to_json(result: Result) -> dict:
 
 
 
+def format_robust(label: str, crn: dict, check: RobustCheck | None) -> str:
+    """The robust objective's view of a design (its S gears) and the independent check."""
+    lines = [
+        f"{label}: the optimizer's {crn['samples']} gears (common random numbers): smoothed {crn['level']:.4g}-quantile of the "
+        f"worst clearance over the full cycle {float(crn['quantile']) * swgjax.UM:+.3f} um (constraint >= 0), "
+        f"{int(crn['interfering'])} gears with soft worst < 0"
+    ]
+    if check is not None:
+        p = check.probability
+        verdict = f"meets p_max = {check.p_max:g}" if check.passed else f"FAILS p_max = {check.p_max:g}"
+        lines.append(
+            f"{label}: independent Monte Carlo ({check.samples} fresh gears, numpy seed {check.seed}, first order; {check.check_samples} re-run "
+            f"with the global deviations exact: max difference {check.linearization:.4f} um): {check.interfering} interfere over the full cycle "
+            f"(+{check.ambiguous} within that difference of 0): P <= {p.estimate:.5f}, Clopper-Pearson 95% [{p.low:.5f}, {p.high:.5f}]: {verdict}; "
+            f"median worst {check.median_worst:+.3f} um, {check.p_max:g}-quantile {check.quantile_worst:+.3f} um"
+        )
+    return "\n".join(lines)
+
+
 def validate(design) -> str:
     """FEM check of the final design: linear FEM, default mesh, ``min`` metric (swgjax.fem)."""
     fem = swgjax.fem
@@ -224,6 +244,15 @@ def run(args) -> int:
         support = swgjax.fem.default_support(result.design)
         print(f"\nfinal FE check (nonlinear, {support} support, {config.fem.final_resolution} mesh, min metric):")
         print(format_check(result.stages, config.objective.zone_deg))
+    robust = config.objective.robust
+    if robust is not None:
+        check = None
+        if robust.verify_samples:
+            progress(f"independent Monte Carlo of the result: {robust.verify_samples} fresh gears over the full mesh cycle ...")
+            check = robust_check(result.design, robust, samples=robust.verify_samples, seed=robust.verify_seed, positions=robust.verify_positions)
+        print()
+        print(format_robust("before", crn_summary(result.initial_design, config.objective), None))
+        print(format_robust("after ", crn_summary(result.design, config.objective), check))
     if args.validate:
         progress("FEM validation of the result (linear FEM, default mesh) ...")
         print(validate(result.design))

@@ -27,6 +27,7 @@ not only on average. Everything is µm-based, like the other terms.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import jax
@@ -55,6 +56,8 @@ class Robust:
         positions: WG angles per FS pitch of the cycle model (:class:`swgjax.MeshCycle`).
         tau: soft-minimum temperature over the cycle, mm.
         width: width w of the smoothed interference indicator σ(−W/w), mm.
+        verify_samples, verify_seed, verify_positions: the independent Monte Carlo of
+            the result (:func:`optim.robust_check`; 0 samples: none).
     """
 
     tolerances: swgjax.Tolerances = swgjax.Tolerances(w0=0.002, pitch_flex=0.002)
@@ -64,6 +67,9 @@ class Robust:
     positions: int = 4
     tau: float = 2e-4
     width: float = 5e-4
+    verify_samples: int = 100_000
+    verify_seed: int = 1
+    verify_positions: int = 8
 
     def __post_init__(self):
         if not isinstance(self.tolerances, swgjax.Tolerances):
@@ -73,6 +79,9 @@ class Robust:
         swgjax.check_integer("[robust] samples", self.samples, 2)
         swgjax.check_integer("[robust] seed", self.seed, 0)
         swgjax.check_integer("[robust] positions", self.positions, 1)
+        swgjax.check_integer("[robust] verify_samples", self.verify_samples, 0)
+        swgjax.check_integer("[robust] verify_seed", self.verify_seed, 0)
+        swgjax.check_integer("[robust] verify_positions", self.verify_positions, 1)
         if not (isinstance(self.p_max, (int, float)) and 0 < self.p_max < 1):
             raise ValueError(f"[robust] p_max={self.p_max!r} is invalid: allowed is 0 < p_max < 1")
         for key in ("tau", "width"):
@@ -184,3 +193,19 @@ def robust_terms(design, objective) -> dict:
     t = smoothed_quantile(worst, robust, robust.level())
     out["chance"] = hinge(-t * UM, objective.softness * UM)
     return out
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def crn_summary(design, objective) -> dict:
+    """The optimizer's own view of ``design`` (its S gears): the smoothed p-quantile t_p
+    of the soft worst clearance (mm; the constraint is t_p ≥ 0), P̂(0), and the count of
+    gears whose soft worst clearance is < 0."""
+    robust: Robust = objective.robust
+    worst, _ = _cycle_samples(design, objective)
+    return {
+        "level": robust.level(),
+        "quantile": smoothed_quantile(worst, robust, robust.level()),
+        "probability": smoothed_probability(worst, 0.0, robust),
+        "interfering": jnp.sum(worst < 0),
+        "samples": robust.samples,
+    }
