@@ -3,7 +3,8 @@
 :func:`tooth_backlash` is the only place where a root positioning meets the flank metric.
 Everything that computes clearances from the analytic model goes through it:
 :func:`backlash` (vmapped over tooth angles), the sweeps (through :func:`backlash`), the
-tolerance study (with per-tooth pitch offsets) and the optimizer.
+tolerance study (with per-tooth pitch offsets), the optimizer, and the as-built gear
+(roller angle errors and CS runout, :mod:`swgjax._rollers`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from ._clearance import flank_clearance
 from ._geometry import geometry
 from ._options import Options
 from ._positioning import position
+from ._rollers import centred, check_as_built, lobe_centre, lobe_field, lobe_parity
 from ._runtime_check import checked
 from ._validate import is_concrete, validate_design
 
@@ -63,7 +65,9 @@ def reduce_angle(phi):
     return phi - math.pi * jnp.round(phi / math.pi)
 
 
-def tooth_backlash(design, phi, options: Options = Options(), root_offset=0.0, space_offset=0.0) -> Backlash:
+def tooth_backlash(
+    design, phi, options: Options = Options(), root_offset=0.0, space_offset=0.0, *, centre=None, rollers=None
+) -> Backlash:
     """Backlash of one FS tooth (scalar ``phi``, rad) of a validated (or traced) design.
 
     Args:
@@ -74,12 +78,31 @@ def tooth_backlash(design, phi, options: Options = Options(), root_offset=0.0, s
             material angle φ + root_offset): a FS pitch deviation.
         space_offset: angular position error of the CS space it meets, rad (the space is
             centred at φ z_f/z_b + space_offset): a CS pitch deviation.
+        centre: None, or the CS centre's offset (c_x, c_y) from the WG centre at this
+            instant, mm, in S_w (CS runout): every FS point P meets the CS as P − c.
+            |c| < 0.1·module.
+        rollers: None, or the angle errors Δ_i (rad, (4,)) of the four rollers at
+            (β, −β, π+β, π−β) of a four-roller design: the ring is solved on the as-built
+            WG (:func:`swgjax.roller_solution`). |Δ_i| < β/2.
+
+    Concrete ``centre`` and ``rollers`` are checked (:func:`swgjax.check_as_built`);
+    traced ones only for their shape. Without them the result is the nominal gear's.
 
     Returns:
-        A :class:`Backlash` of scalars; ``phi`` is the given angle.
+        A :class:`Backlash` of scalars; ``phi`` is the given angle. With a ``centre``,
+        ``rho``, ``phi1``, ``mu`` are about the CS centre. ``phi1`` is in the frame of the
+        tooth's lobe n = round(φ/π) (S_w turned by −nπ), as without.
     """
     q = reduce_angle(phi)
-    root = position(design, geometry(design).rm, q + root_offset, options)
+    field = None
+    if rollers is not None or centre is not None:
+        check_as_built(design, rollers, centre, batch=False)
+        parity = lobe_parity(phi)
+    if rollers is not None:
+        field = lobe_field(design, jnp.asarray(rollers, dtype=float), parity, geometry(design).rm)
+    root = position(design, geometry(design).rm, q + root_offset, options, field)
+    if centre is not None:
+        root = centred(root, lobe_centre(jnp.asarray(centre, dtype=float), parity))
     phi_b = q * design.z_flex / design.z_circular + space_offset
     # both flanks through one traced flank function (half the compile time)
     both = jax.vmap(lambda side: flank_clearance(design, root, phi_b, side, options))(jnp.asarray([1.0, -1.0]))

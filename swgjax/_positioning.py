@@ -9,12 +9,16 @@ deformed neutral line, and its axis makes the angle μ with the radius vector (p
 - ``displacement``: ρ = r_m + w(φ), φ_1 = φ + arcsin(v/ρ), μ = arctan(w′/ρ);
 - ``arclength``: φ_1 solves A(φ_1) = r_m φ with A the arc length of the polar curve
   ρ(t) = r_m + w(t); then ρ = r_m + w(φ_1), μ = arctan(w′(φ_1)/ρ).
+
+The field is the design's closed-form one (:func:`nominal_field`) unless a :class:`Field`
+is given: the as-built wave generator of :mod:`swgjax._rollers` is one, seen from the
+lobe of the tooth.
 """
 
 from __future__ import annotations
 
 import functools
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -34,6 +38,25 @@ class Root(NamedTuple):
     residual: jax.Array  # |A(φ_1) − r_m φ| of the arc-length solve, mm (0 otherwise)
 
 
+class Field(NamedTuple):
+    """A neutral-layer field as the positionings see it, from one lobe of the ring.
+
+    Angles are local: t = 0 is the lobe's major axis, t ∈ [−π/2, π/2].
+    """
+
+    at: Callable  # local angle t (rad, any shape) -> Displacement (w, w′, v in mm)
+    kinks: tuple | None  # (lo, hi), lo < 0 < hi: the C² points (rad) of the lobe, or None
+    origin: object  # polar angle (rad) of the lobe's major-axis material point, where A starts
+
+
+def nominal_field(design) -> Field:
+    """The design's closed-form field (:func:`swgjax.displacement`), the same on every lobe:
+    kinks at ±β for the four-roller generator, its major-axis point at the polar angle 0."""
+    beta = design.roller_angle
+    kinks = (-beta, beta) if design.wave_generator == "four_roller" else None
+    return Field(functools.partial(displacement, design), kinks, 0.0)
+
+
 _STEP_NODES = 4  # Gauss–Legendre nodes for the arc length over one Newton step
 
 
@@ -51,33 +74,36 @@ def _integrate(f, a, b, n: int):
     return half * jnp.sum(jnp.asarray(weights) * f(t))
 
 
-def _speed(design, rm, t):
+def _speed(field: Field, rm, t):
     """|dC/dt| = √(ρ² + ρ′²) of the polar curve ρ(t) = r_m + w(t), mm/rad."""
-    d = displacement(design, t)
+    d = field.at(t)
     rho = rm + d.w
     return jnp.sqrt(rho * rho + d.dw * d.dw)
 
 
-def arc_length(design, rm, phi1, nodes: int):
-    """A(φ_1) = ∫₀^{φ_1} √(ρ² + ρ′²) dt (mm), split where the field has a kink.
+def arc_length(design, rm, phi1, nodes: int, field: Field | None = None):
+    """A(φ_1) = ∫_a^{φ_1} √(ρ² + ρ′²) dt (mm) from the polar angle a of the major-axis
+    material point (``field.origin``, 0 for the design's own field), split at the kinks.
 
-    The four-roller field is only C² at |t| = β, so the integral is split there (and the
-    split point is clipped into [−|φ_1|, |φ_1|] so that each piece is smooth).
+    The four-roller field is only C² at its rollers (|t| = β), so the integral is split
+    there: the split point is φ_1 clipped into [kink_lo, kink_hi], which holds a, so that
+    each piece is smooth.
     """
-    f = functools.partial(_speed, design, rm)
-    if design.wave_generator != "four_roller":
-        return _integrate(f, 0.0, phi1, nodes)
-    split = jnp.clip(phi1, -design.roller_angle, design.roller_angle)
-    return _integrate(f, 0.0, split, nodes) + _integrate(f, split, phi1, nodes)
+    field = nominal_field(design) if field is None else field
+    f = functools.partial(_speed, field, rm)
+    if field.kinks is None:
+        return _integrate(f, field.origin, phi1, nodes)
+    split = jnp.clip(phi1, *field.kinks)
+    return _integrate(f, field.origin, split, nodes) + _integrate(f, split, phi1, nodes)
 
 
-def _arclength_phi1(design, rm, phi, options: Options):
+def _arclength_phi1(design, rm, phi, options: Options, field: Field):
     """φ_1 with A(φ_1) = r_m φ by fixed-iteration Newton; returns (φ_1, residual)."""
-    v = displacement(design, phi).v
-    speed = functools.partial(_speed, design, rm)
+    v = field.at(phi).v
+    speed = functools.partial(_speed, field, rm)
 
     def residual_fn(phi1):
-        return arc_length(design, rm, phi1, options.quadrature_nodes) - rm * phi
+        return arc_length(design, rm, phi1, options.quadrature_nodes, field) - rm * phi
 
     def newton(f, x0):
         # The full quadrature runs once, at x0; each step then adds the arc length over
@@ -85,7 +111,7 @@ def _arclength_phi1(design, rm, phi, options: Options):
         # is exact to round-off there. The reported residual is the full one.
         def step(_, state):
             x, fx = state
-            x_new = x - fx / _speed(design, rm, x)
+            x_new = x - fx / _speed(field, rm, x)
             return x_new, fx + _integrate(speed, x, x_new, _STEP_NODES)
 
         return jax.lax.fori_loop(0, options.newton_iterations, step, (x0, f(x0)))[0]
@@ -98,16 +124,21 @@ def _arclength_phi1(design, rm, phi, options: Options):
     return phi1, jnp.abs(residual_fn(phi1))
 
 
-def position(design, rm, phi, options: Options = Options()) -> Root:
+def position(design, rm, phi, options: Options = Options(), field: Field | None = None) -> Root:
     """Root point of the tooth at undeformed axis angle ``phi`` (rad, scalar) by the
-    positioning of ``options.method`` (its Newton and quadrature settings for arc length)."""
+    positioning of ``options.method`` (its Newton and quadrature settings for arc length).
+
+    ``field``: the neutral-layer field, with ``phi`` its local angle; default the design's
+    closed-form field (:func:`nominal_field`).
+    """
+    field = nominal_field(design) if field is None else field
     positioning = options.positioning
     if positioning == "arclength":
-        phi1, residual = _arclength_phi1(design, rm, phi, options)
-        d = displacement(design, phi1)
+        phi1, residual = _arclength_phi1(design, rm, phi, options, field)
+        d = field.at(phi1)
         rho = rm + d.w
         return Root(rho, phi1, jnp.arctan2(d.dw, rho), residual)
-    d = displacement(design, phi)
+    d = field.at(phi)
     rho = rm + d.w
     zero = jnp.zeros_like(rho)
     if positioning == "displacement":
