@@ -122,16 +122,16 @@ class RobustCheck(NamedTuple):
     """An independent Monte Carlo of a design's interference over the full mesh cycle
     (fresh numpy samples, not the optimizer's), clearances in µm."""
 
-    samples: int  # fresh as-built gears
+    samples: int  # fresh valid as-built gears
     seed: int  # their numpy seed
     p_max: float  # the requirement
-    interfering: int  # samples with worst clearance < 0 over the full cycle
-    ambiguous: int  # samples with 0 ≤ worst < linearization (could flip to interfering)
-    probability: Interval  # Clopper–Pearson of (interfering + ambiguous)/samples (conservative)
+    interfering: int  # gears with worst clearance < 0 over the full cycle
+    probability: Interval  # Clopper–Pearson (95 %) of interfering/samples
     median_worst: float  # median worst clearance over the full cycle, µm
     quantile_worst: float  # its p_max-quantile, µm
-    linearization: float  # max |worst(all linear) − worst(global deviations exact)| on the first check samples, µm
-    check_samples: int
+    linearization: float  # max (first-order − exact-global) worst on the check samples, µm
+    screen: float  # gears with a first-order worst below this were re-run exactly, µm
+    exact: int  # gears evaluated with the global deviations exact (check + screened)
 
     @property
     def passed(self) -> bool:
@@ -139,33 +139,47 @@ class RobustCheck(NamedTuple):
         return self.probability.high <= self.p_max
 
 
-def robust_check(design, robust, options: swgjax.Options = swgjax.Options(), *, samples: int = 100_000, seed: int = 1, check: int = 2000, positions: int | None = None) -> RobustCheck:
+def robust_check(
+    design, robust, options: swgjax.Options = swgjax.Options(), *, samples: int = 100_000, seed: int = 1, check: int = 2000, positions: int | None = None
+) -> RobustCheck:
     """Independent Monte Carlo (:func:`swgjax.tolerance_study`) of ``design`` under the
     tolerances of ``robust`` (an :class:`optim.Robust`): ``samples`` fresh gears from numpy
-    seed ``seed`` (the optimizer draws from ``jax.random``), every deviation to first order
-    (``linearize="all"``), at ``positions`` WG angles per pitch (default: the robust
-    model's); the first ``check`` samples are re-run with the global deviations exact,
-    and the largest difference bounds which samples count as possibly interfering."""
+    seed ``seed`` (the optimizer draws from ``jax.random``) at ``positions`` WG angles per
+    pitch (default: the robust model's).
+
+    Every gear is first evaluated with every deviation to first order
+    (``linearize="all"``). The first ``check`` gears are re-run with the global deviations
+    exact; the largest amount b by which first order overstated their worst clearance
+    sets the screen 2b + 0.1 µm, and every gear whose first-order worst lies below it is
+    re-run exactly too, so that only gears with a margin of at least twice the largest
+    error seen are judged by first order.
+    """
     positions = robust.positions if positions is None else positions
-    study = functools.partial(swgjax.tolerance_study, design, robust.tolerances, seed=seed, options=options, positions=positions)
-    fast = study(samples, linearize="all")
-    exact = study(min(check, samples), linearize="per_tooth")
-    worst, reference = fast.worst["cycle"], exact.worst["cycle"]
-    both = np.isfinite(reference) & np.isfinite(worst[: len(reference)])
-    bound = float(np.max(np.abs(worst[: len(reference)][both] - reference[both]))) if both.any() else 0.0
+    study = functools.partial(swgjax.tolerance_study, design, robust.tolerances, options=options, positions=positions)
+    dev = swgjax.draw_tolerance_deviations(design, robust.tolerances, samples, seed)
+    fast = study(samples, deviations=dev, linearize="all")
+    worst = fast.worst["cycle"].copy()
+    first = np.arange(min(check, samples))
+    exact = study(len(first), deviations=swgjax.deviation_subset(dev, first), linearize="per_tooth").worst["cycle"]
+    both = np.isfinite(exact) & np.isfinite(worst[first])
+    bound = max(float(np.max(worst[first][both] - exact[both])) if both.any() else 0.0, 0.0)
+    screen = 2 * bound + 1e-4
+    rest = np.flatnonzero((worst < screen) & (np.arange(samples) >= len(first)))
+    worst[first] = exact
+    if len(rest):
+        worst[rest] = study(len(rest), deviations=swgjax.deviation_subset(dev, rest), linearize="per_tooth").worst["cycle"]
     valid = fast.valid & np.isfinite(worst)
     bad = int(np.sum(worst[valid] < -swgjax.CONTACT_TOL))
-    near = int(np.sum((worst[valid] >= -swgjax.CONTACT_TOL) & (worst[valid] < bound)))
     n = int(valid.sum())
     return RobustCheck(
         samples=n,
         seed=seed,
         p_max=robust.p_max,
         interfering=bad,
-        ambiguous=near,
-        probability=swgjax.clopper_pearson(bad + near, n, 0.95),
+        probability=swgjax.clopper_pearson(bad, n, 0.95),
         median_worst=float(np.median(worst[valid])) * UM,
         quantile_worst=float(np.quantile(worst[valid], robust.p_max)) * UM,
         linearization=bound * UM,
-        check_samples=int(both.sum()),
+        screen=screen * UM,
+        exact=len(first) + len(rest),
     )

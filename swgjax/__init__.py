@@ -118,6 +118,8 @@ _LAZY = {
     "sweep": "swgjax._sweep",
     "tolerance_study": "swgjax._sweep",
     "Interval": "swgjax._sweep._statistics",
+    "draw_tolerance_deviations": "swgjax._sweep._tolerance",
+    "deviation_subset": "swgjax._sweep._tolerance",
     "clopper_pearson": "swgjax._sweep._statistics",
     "wilson": "swgjax._sweep._statistics",
 }

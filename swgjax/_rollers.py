@@ -40,6 +40,10 @@ from ._positioning import Field, Root
 from ._validate import is_concrete
 from ._wave_generator import Displacement, displacement
 
+ROLLER_LIMIT = 0.5
+"""|rollers[i]| < ROLLER_LIMIT·β: each roller stays in its quadrant, at least β from the
+next, and the 6×6 contact/balance system well conditioned."""
+
 RUNOUT_LIMIT = 0.1
 """|centre| < RUNOUT_LIMIT·module: the CS space still faces its FS tooth (the angular
 shift c/r_2 stays below 0.2/z_b, a fifteenth of half a CS pitch)."""
@@ -186,7 +190,7 @@ def check_as_built(design, rollers=None, centre=None, *, batch: bool = True) -> 
         r = np.asarray(rollers, dtype=float)
         _raise(_first_bad("rollers", r, ~np.isfinite(r), "finite angle deviations (rad)"))
         if concrete:
-            half = float(design.roller_angle) / 2
+            half = ROLLER_LIMIT * float(design.roller_angle)
             _raise(
                 _first_bad(
                     "rollers",

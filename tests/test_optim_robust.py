@@ -3,6 +3,7 @@ its implicit gradient, the expected terms against explicit first-order gears, gr
 against central differences, and the independent check."""
 
 import dataclasses
+import functools
 import math
 
 import jax
@@ -127,16 +128,29 @@ def test_robust_terms_gradient_matches_central_differences():
     assert np.all(np.isfinite(grad))
 
 
-def test_robust_check_counts_the_study():
+def test_robust_check_screens_and_counts_the_study():
     design = dataclasses.replace(SEED, deformation=0.9)
     robust = dataclasses.replace(ROBUST, p_max=0.5)
     options = swgjax.Options("displacement:tip")
     check = robust_check(design, robust, options, samples=300, seed=5, check=40, positions=1)
-    study = swgjax.tolerance_study(design, robust.tolerances, 300, seed=5, options=options, positions=1, linearize="all")
-    worst = study.worst["cycle"][study.valid]
-    assert check.interfering == int(np.sum(worst < -swgjax.CONTACT_TOL))
-    assert check.ambiguous == int(np.sum((worst >= -swgjax.CONTACT_TOL) & (worst < check.linearization * 1e-3)))
-    assert check.probability == swgjax.clopper_pearson(check.interfering + check.ambiguous, check.samples, 0.95)
-    exact = swgjax.tolerance_study(design, robust.tolerances, 40, seed=5, options=options, positions=1, linearize="per_tooth")
-    assert check.linearization == pytest.approx(np.max(np.abs(study.worst["cycle"][:40] - exact.worst["cycle"])) * 1e3, rel=1e-12)
+    dev = swgjax.draw_tolerance_deviations(design, robust.tolerances, 300, 5)
+    study = functools.partial(swgjax.tolerance_study, design, robust.tolerances, 300, deviations=dev, options=options, positions=1)
+    fast, exact = study(linearize="all").worst["cycle"], study(linearize="per_tooth").worst["cycle"]
+    assert check.linearization == pytest.approx(max(np.max(fast[:40] - exact[:40]), 0.0) * 1e3, rel=1e-12)
+    screened = np.arange(300) < 40
+    screened |= fast < check.screen * 1e-3
+    assert check.exact == int(screened.sum())
+    judged = np.where(screened, exact, fast)
+    assert check.interfering == int(np.sum(judged < -swgjax.CONTACT_TOL))
+    assert check.probability == swgjax.clopper_pearson(check.interfering, check.samples, 0.95)
     assert check.passed == (check.probability.high <= 0.5)
+
+
+def test_given_deviations_reproduce_the_drawn_study():
+    tol = ROBUST.tolerances
+    a = swgjax.tolerance_study(SEED, tol, 12, seed=3, options=swgjax.Options("displacement:tip"), positions=1, linearize="all")
+    dev = swgjax.draw_tolerance_deviations(SEED, tol, 12, 3)
+    part = swgjax.tolerance_study(SEED, tol, 5, deviations=swgjax.deviation_subset(dev, np.arange(7, 12)), options=swgjax.Options("displacement:tip"), positions=1, linearize="all")
+    np.testing.assert_array_equal(part.worst["cycle"], a.worst["cycle"][7:])
+    with pytest.raises(ValueError, match=r"deviations\['w0'\] has shape \(5,\): allowed is a finite array of shape \(6,\)"):
+        swgjax.tolerance_study(SEED, tol, 6, deviations=swgjax.deviation_subset(dev, np.arange(5)))

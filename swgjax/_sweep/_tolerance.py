@@ -37,6 +37,7 @@ from .._design import Design
 from .._geometry import geometry
 from .._mesh_cycle import MeshCycle
 from .._options import Options
+from .._rollers import ROLLER_LIMIT, RUNOUT_LIMIT
 from .._units import CONTACT_TOL, integer, number
 from .._validate import validate_design
 from ._batch import all_leaves, invalid_designs, static_fields
@@ -154,7 +155,7 @@ def full_circle(design: Design) -> np.ndarray:
     return 2 * math.pi * np.arange(design.z_flex) / design.z_flex
 
 
-def draw_deviations(design: Design, tolerances: Tolerances, n: int, seed: int) -> dict:
+def draw_tolerance_deviations(design: Design, tolerances: Tolerances, n: int, seed: int) -> dict:
     """Normal deviates of every tolerance (``numpy.random.default_rng(seed)``).
 
     Pitch deviations are returned as angular offsets (rad): (n, z_f) and (n, z_b).
@@ -191,6 +192,36 @@ def global_deviations(design: Design, dev: dict, global_terms: tuple[str, ...]) 
     columns = {f: fields[f] - getattr(design, f) for f in fields} | {t: dev["rollers"][:, i] for i, t in enumerate(ROLLER_TERMS)}
     n = len(dev["w0"])
     return np.stack([columns[t] for t in global_terms], -1) if global_terms else np.zeros((n, 0))
+
+
+def as_built_invalid(design: Design, dev: dict, values: dict) -> list[tuple[int, str]]:
+    """(index, reason) of the samples whose roller or runout deviations leave the range
+    of the as-built model (|Δ_i| < ROLLER_LIMIT·β of the deviated β, |e| < RUNOUT_LIMIT·m)."""
+    out = []
+    limit = ROLLER_LIMIT * values["roller_angle"]
+    runout = np.hypot(*dev["runout"].T)
+    for i in np.flatnonzero(np.any(np.abs(dev["rollers"]) >= limit[:, None], axis=1)):
+        out.append((int(i), f"rollers={dev['rollers'][i].tolist()} rad: allowed is |rollers[i]| < {ROLLER_LIMIT:g}·roller_angle = {limit[i]:.6g} rad"))
+    for i in np.flatnonzero(runout >= RUNOUT_LIMIT * float(design.module)):
+        out.append((int(i), f"runout |e| = {runout[i]:.6g} mm: allowed is < {RUNOUT_LIMIT:g}·module = {RUNOUT_LIMIT * float(design.module):.6g} mm"))
+    return out
+
+
+def deviation_subset(deviations: dict, index) -> dict:
+    """The deviations of the samples ``index`` (an index array or mask)."""
+    return {k: np.asarray(v)[index] for k, v in deviations.items()}
+
+
+def _checked_deviations(design: Design, deviations: dict, n: int) -> dict:
+    shapes = {"pitch_flex": (n, design.z_flex), "pitch_circular": (n, design.z_circular), "rollers": (n, 4), "runout": (n, 2)}
+    expected = {k: shapes.get(k, (n,)) for k in ("w0", "thickness_flex", "space_circular", "roller_angle", *shapes)}
+    if not isinstance(deviations, dict) or set(deviations) != set(expected):
+        raise ValueError(f"deviations is invalid: allowed is a dict with the keys {', '.join(expected)} (see swgjax.draw_tolerance_deviations)")
+    out = {k: np.asarray(v, float) for k, v in deviations.items()}
+    for k, shape in expected.items():
+        if out[k].shape != shape or not np.all(np.isfinite(out[k])):
+            raise ValueError(f"deviations[{k!r}] has shape {out[k].shape}: allowed is a finite array of shape {shape} (samples={n})")
+    return out
 
 
 def _check_inputs(design, tolerances, samples, options, confidence, positions, linearize) -> None:
@@ -285,6 +316,7 @@ def tolerance_study(
     samples: int = 1000,
     *,
     seed: int = 0,
+    deviations: dict | None = None,
     options: Options = Options(),
     confidence: float = 0.95,
     positions: int = 4,
@@ -301,6 +333,9 @@ def tolerance_study(
         tolerances: the σ of each deviation (:class:`Tolerances`); at least one > 0.
         samples: number of Monte Carlo samples n ≥ 1.
         seed: seed of the normal deviates (numpy ``default_rng``).
+        deviations: evaluate these deviations (as :func:`draw_tolerance_deviations` returns them,
+            e.g. a subset of another study's, see :func:`deviation_subset`) instead of drawing
+            ``samples`` from ``seed``; ``samples`` must then equal their count.
         options: the backlash method and its settings (:class:`swgjax.Options`).
         confidence: level of every interval, in (0, 1).
         positions: WG angles per FS pitch of tooth travel (:class:`swgjax.MeshCycle`):
@@ -316,9 +351,9 @@ def tolerance_study(
     _check_inputs(design, tolerances, samples, options, confidence, positions, linearize)
     n, cycle = int(samples), MeshCycle.of(design, positions)
     tooth_terms, global_terms = tolerances.terms()
-    dev = draw_deviations(design, tolerances, n, seed)
+    dev = draw_tolerance_deviations(design, tolerances, n, seed) if deviations is None else _checked_deviations(design, deviations, n)
     values = deviated_fields(design, dev)
-    invalid = invalid_designs(design, values)
+    invalid = sorted(invalid_designs(design, values) + as_built_invalid(design, dev, values))
     valid = np.ones(n, bool)
     valid[[i for i, _ in invalid]] = False
     rows = np.flatnonzero(valid)
