@@ -29,6 +29,7 @@ first-order model is checked against the exact evaluation of every pair at every
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import NamedTuple
 
@@ -300,12 +301,16 @@ def cycle_brute_force(design, sample: AsBuiltErrors, cycle: MeshCycle, options: 
         "space": (np.asarray(sample.space)[space] + kinematic).reshape(-1),
         "centre": centre.reshape(-1, 2),
     }
-    options = dataclasses.replace(options, masked=True)
+    out = _exact_rows(d, rollers, rows, dataclasses.replace(options, masked=True), bool(np.any(e)), batch_size)
+    return np.asarray(out).reshape(phi.shape + (2,))
+
+
+@functools.partial(jax.jit, static_argnames=("options", "centred", "batch_size"))
+def _exact_rows(design, rollers, rows, options, centred, batch_size):
+    """(rows, 2) exact clearances of :func:`cycle_brute_force` (compiled once per shape)."""
 
     def one(x):
-        centre = x["centre"] if np.any(e) else None
-        b = tooth_backlash(d, x["phi"], options, x["root"], x["space"], **_as_built(centre, rollers))
+        b = tooth_backlash(design, x["phi"], options, x["root"], x["space"], **_as_built(x["centre"] if centred else None, rollers))
         return jnp.where(jnp.stack([b.engaged_plus, b.engaged_minus]), jnp.stack([b.j_plus, b.j_minus]), jnp.inf)
 
-    out = jax.jit(lambda r: jax.lax.map(one, r, batch_size=batch_size))(rows)
-    return np.asarray(out).reshape(phi.shape + (2,))
+    return jax.lax.map(one, rows, batch_size=batch_size)
