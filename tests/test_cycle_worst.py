@@ -104,7 +104,7 @@ def test_coefficients_on_the_grid(gear42):
     inside = engaged[0] & np.isfinite(up) & np.isfinite(down)
     ratio = gear.design.z_flex / gear.design.z_circular
     a, bs = np.asarray(gear.sens.tooth[0, ..., 0]), np.asarray(gear.sens.tooth[0, ..., 1])
-    np.testing.assert_allclose((a + bs * ratio)[inside], ((up - down) / (2 * h))[inside], rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose((a + bs * ratio)[inside], (up[inside] - down[inside]) / (2 * h), rtol=1e-6, atol=1e-7)
     g = swgjax.geometry(gear.design)
     rp = bs * np.array([1.0, -1.0])
     assert np.all((rp[engaged[0]] >= float(g.ra2) - 1e-9) & (rp[engaged[0]] <= float(g.rf2) + 1e-9))
