@@ -2,7 +2,6 @@
 labelled with a unit, j₊ and j₋ on their own scales, one figure-level legend, and heatmaps
 with one cell per grid point and no white invalid cells."""
 
-import math
 import re
 
 import matplotlib
@@ -134,8 +133,16 @@ def test_pareto_figure(pure, grid_sweep):
 
 
 def test_tolerance_figure(pure):
-    r = swgjax.tolerance_study(swgjax.seed_design(), swgjax.Tolerances(w0=0.002), 16, options=swgjax.Options("linear:tip"))
+    tol = swgjax.Tolerances(w0=0.002, pitch_circular=0.002)
+    r = swgjax.tolerance_study(swgjax.seed_design(), tol, 16, options=swgjax.Options("linear:tip"), positions=1)
     fig = pure(tolerance_figure, r)
     assert_labelled(fig)
     assert_one_legend(fig)
-    assert math.isclose(fig.axes[0].lines[0].get_xdata()[0], r.nominal["min_clearance"] * 1e3)
+    ax = fig.axes[0]
+    assert len(ax.patches) == 3  # one histogram per scope
+    nominal = [r.nominal[scope] * 1e3 for scope in ("cycle", "revolution", "position")]
+    np.testing.assert_allclose([line.get_xdata()[0] for line in ax.lines], nominal + [0.0])
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    for scope in ("cycle", "revolution", "position"):
+        e = r.probability_exact[scope]
+        assert any(f"P = {e.estimate:.3f} [{e.low:.3f}, {e.high:.3f}]" in t for t in texts), scope

@@ -193,10 +193,12 @@ def test_sweep_and_tolerance_carry_the_base_modification():
     for i, w0 in enumerate(w):
         one = swgjax.backlash(dataclasses.replace(base, deformation=float(w0)), res.phi, options=opts)
         np.testing.assert_allclose(res.per_tooth["j_plus"][i], np.asarray(one.j_plus), rtol=0, atol=1e-12, equal_nan=True)
-    study = swgjax.tolerance_study(base, swgjax.Tolerances(w0=0.0004), samples=4, options=opts)
+    study = swgjax.tolerance_study(base, swgjax.Tolerances(w0=0.0004), samples=4, options=opts, positions=1)
     nominal = swgjax.backlash(base, swgjax.tooth_angles(base), options=opts)
     q = base.z_flex // 4 + 1
     np.testing.assert_allclose(study.nominal["j_plus"][:q], np.asarray(nominal.j_plus), rtol=0, atol=1e-12, equal_nan=True)
+    grid = swgjax.backlash(base, study.cycle.local_angles(), options=opts)
+    assert study.nominal["cycle"] == pytest.approx(float(np.nanmin(np.stack([grid.j_plus, grid.j_minus]))), abs=1e-12)
 
 
 def test_public_half_angles_are_the_reference_profiles():

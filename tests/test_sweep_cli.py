@@ -192,17 +192,52 @@ def test_sweep_help_describes_the_config_and_its_security():
 def test_tolerance_command(tmp_path, capsys):
     cfg = _config(tmp_path, "[tolerances]\npitch_flex = 0.001\n[backlash]\nmethod = \"linear:tip\"\n", "tol.toml")
     js, png, out = tmp_path / "r.json", tmp_path / "h.png", tmp_path / "out"
-    args = ["tolerance", "--samples", "8", "--config", cfg, "--sigma-w0", "0.002", "--sigma-roller-angle-deg", "0.5"]
+    args = ["tolerance", "--samples", "8", "--config", cfg, "--sigma-w0", "0.002", "--sigma-roller-angle-deg", "0.5", "--positions", "2"]
     assert main(args + ["--json", str(js), "--plot", str(png), "--out", str(out), "--quiet"]) == 0
     text = capsys.readouterr().out
-    assert "interference probability 1.0000" in text and "Clopper-Pearson" in text
+    assert "Clopper-Pearson" in text and "each FS tooth meets 142 of the 142 CS spaces, full cycle 70 WG revolutions" in text
     for name in ("tolerance.npz", "tolerance.json", "tolerance.png"):
         assert (out / name).stat().st_size > 0
     assert png.stat().st_size > 0
     payload = json.loads(js.read_text())
     assert payload == json.loads((out / "tolerance.json").read_text())
-    assert payload["sigma"] == {"w0": 0.002, "thickness_flex": 0.0, "space_circular": 0.0, "pitch_flex": 0.001, "pitch_circular": 0.0, "roller_angle_deg": 0.5}
-    assert payload["backlash"]["method"] == "linear:tip" and payload["samples"] == 8
+    assert payload["sigma"] == {
+        "w0": 0.002,
+        "thickness_flex": 0.0,
+        "space_circular": 0.0,
+        "pitch_flex": 0.001,
+        "pitch_circular": 0.0,
+        "roller_angle_deg": 0.5,
+        "rollers_deg": 0.0,
+        "runout": 0.0,
+    }
+    assert payload["backlash"]["method"] == "linear:tip" and payload["samples"] == 8 and payload["linearize"] == "per_tooth"
+    assert payload["mesh_cycle"] == {"positions": 2, "wg_step_deg": pytest.approx(360 / 284), "classes": 2, "spaces_per_tooth": 142, "revolutions": 70}
+    # the same study from Python: the printed and stored figures are its figures
+    study = swgjax.tolerance_study(
+        swgjax.seed_design(),
+        swgjax.Tolerances(w0=0.002, pitch_flex=0.001, roller_angle=math.radians(0.5)),
+        8,
+        options=swgjax.Options("linear:tip"),
+        positions=2,
+    )
+    data = np.load(out / "tolerance.npz")
+    for scope, name in (("cycle", "full cycle"), ("revolution", "first revolution"), ("position", "phi_w = 0")):
+        np.testing.assert_array_equal(data[f"worst_{scope}"], study.worst[scope])
+        p, e = study.probability[scope], study.probability_exact[scope]
+        got = payload["scopes"][scope]
+        assert got["interference_probability"] == {"estimate": p.estimate, "wilson": [p.low, p.high], "clopper_pearson": [e.low, e.high]}
+        assert got["nominal_worst_mm"] == study.nominal[scope]
+        assert got["median_worst_mm"] == pytest.approx(float(np.median(study.worst[scope])), abs=1e-15)
+        row = next(line for line in text.splitlines() if line.startswith(name + " "))
+        assert f"{p.estimate:.4f}" in row and f"[{e.low:.4f}, {e.high:.4f}]" in row and f"{study.nominal[scope] * 1e3:.3f}" in row
+    for scope in ("cycle", "revolution"):
+        for key in ("wg_angle", "tooth", "space", "side", "phi"):
+            np.testing.assert_array_equal(data[f"where_{scope}_{key}"], study.where[scope][key])
+        where = payload["scopes"][scope]["nominal_where"]
+        assert where["wg_angle_deg"] == pytest.approx(math.degrees(study.nominal["where"][scope]["wg_angle"]))
+        assert f"at WG angle {where['wg_angle_deg']:.3f} deg: FS tooth {where['tooth']} in CS space {where['space']}" in text
+    assert "position" not in study.where
 
 
 @pytest.mark.parametrize(
@@ -220,12 +255,32 @@ def test_tolerance_command(tmp_path, capsys):
         (["--sigma-w0", "0.1", "--cpu-devices", "0"], None, "--cpu-devices=0 is invalid"),
         (["--sigma-w0", "0.1", "--samples", "0"], None, "--samples=0 is invalid"),
         (["--sigma-w0", "0.1", "--confidence", "1"], None, "--confidence=1.0 is invalid"),
+        (["--sigma-w0", "0.1", "--positions", "0"], None, "--positions=0 is invalid: allowed is an integer >= 1"),
+        (["--sigma-w0", "0.1", "--linearize", "none"], None, "--linearize='none' is invalid: allowed are per_tooth, all"),
+        (["--sigma-rollers-deg", "-1"], None, "--sigma-rollers-deg=-1.0 is invalid"),
+        (["--sigma-runout", "inf"], None, "--sigma-runout=inf is invalid"),
+        ([], "[tolerances]\nrollers_deg = \"1\"\n", "[tolerances] rollers_deg='1' is invalid"),
     ],
 )
 def test_tolerance_bad_input_is_a_one_line_error_before_any_work(tmp_path, capsys, extra, config, match):
     args = ["tolerance", "--samples", "8", "--out", str(tmp_path / "o"), "--quiet", *extra]
     if config is not None:
         args += ["--config", _config(tmp_path, config, "tol.toml")]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert match in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "design, extra, match",
+    [
+        ('wave_generator = "cosine"\n', ["--sigma-rollers-deg", "0.1"], "needs a four_roller wave generator, not 'cosine'"),
+        ("z_flex = 142\nz_circular = 144\n", ["--sigma-w0", "0.002"], "z_flex=142 is invalid for the mesh cycle: allowed is a multiple of 4"),
+    ],
+)
+def test_tolerance_design_errors_are_one_line_before_any_work(tmp_path, capsys, design, extra, match):
+    args = ["tolerance", "--design", _config(tmp_path, design, "gear.toml"), "--out", str(tmp_path / "o"), "--quiet", *extra]
     assert main(args) == 2
     err = capsys.readouterr().err
     assert match in err and len(err.strip().splitlines()) == 1, err

@@ -1,102 +1,129 @@
-"""Tolerance Monte Carlo: nominal and pitch-offset oracles, intervals, invalid samples, errors."""
+"""Tolerance Monte Carlo over the mesh cycle: nominal and exact oracles, the scopes, the
+probability estimates and intervals, invalid samples, errors.
 
+A small gear keeps it fast: 40/44 (G = 4, a 10-revolution cycle) with w0* = 0.93,
+h_a* = 0.6, β = 36°, nominally free of interference by 2.3 µm at its engagement edge.
+"""
+
+import dataclasses
 import math
 
 import jax
 import numpy as np
 import pytest
+from reference import SEED
 from scipy import stats
 
 import swgjax
 from swgjax._sweep import _statistics as S
 from swgjax._sweep import _tolerance as T
-from swgjax._sweep._batch import all_leaves, static_fields
+from swgjax._units import CONTACT_TOL
 
-SEED = swgjax.seed_design()
-METHOD = "arclength"
-
-
-def _row(design=SEED, options=swgjax.Options(METHOD)):
-    return jax.jit(T._row_fn(static_fields(design), options))
+SMALL = swgjax.Design(**dict(SEED, z_flex=40, z_circular=44, deformation=0.93, addendum=0.6, roller_angle=math.radians(36)))
+TOL = swgjax.Tolerances(w0=0.002, thickness_flex=0.002, pitch_flex=0.002, pitch_circular=0.002)
+POSITIONS = 2
+OPTIONS = swgjax.Options()
 
 
-def _inputs(eps, zeta, design=SEED):
-    x = {k: v[0] for k, v in all_leaves(design, {}, 1).items()}
-    z = design.z_flex
-    return dict(x, phi=T.full_circle(design), eps=np.full(z, eps), zeta=np.full(z, zeta))
+@pytest.fixture(scope="module")
+def studies():
+    """The same 200 samples, the global deviations exact and to first order."""
+    return {lin: swgjax.tolerance_study(SMALL, TOL, 200, seed=1, positions=POSITIONS, linearize=lin) for lin in T.LINEARIZE}
 
 
-def test_nominal_study_equals_backlash_bit_for_bit():
-    """The one per-tooth function: the study's nominal row is backlash() on its teeth in [0, π/2]."""
-    options = swgjax.Options("arclength")
-    r = swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=1e-3), 2, options=options)
-    b = swgjax.backlash(SEED, options=options)
-    n = len(b.phi)
-    np.testing.assert_array_equal(T.full_circle(SEED)[:n], np.asarray(b.phi))
-    for key in ("j_plus", "j_minus"):
-        assert np.array_equal(r.nominal[key][:n], np.asarray(getattr(b, key)), equal_nan=True), key
+def _masked(b):
+    return np.stack([np.where(np.asarray(b.engaged_plus), b.j_plus, np.nan), np.where(np.asarray(b.engaged_minus), b.j_minus, np.nan)], -1)
 
 
-def test_zero_offsets_reproduce_backlash_on_all_teeth():
-    b = swgjax.backlash(SEED, options=swgjax.Options(METHOD))
-    out = _row()(_inputs(0.0, 0.0))
-    # tooth k ↦ its quarter tooth: rotation by π keeps the flanks, the mirror swaps them
-    phi = T.full_circle(SEED)
-    q = np.asarray(swgjax.reduce_angle(phi))
-    k = np.rint(np.abs(q) / (2 * math.pi / 140)).astype(int)
-    mirrored = q < -1e-12
-    want_plus = np.where(mirrored, np.asarray(b.j_minus)[k], np.asarray(b.j_plus)[k])
-    want_minus = np.where(mirrored, np.asarray(b.j_plus)[k], np.asarray(b.j_minus)[k])
-    np.testing.assert_allclose(out["j_plus"], want_plus, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(out["j_minus"], want_minus, rtol=0, atol=1e-13)
-    assert int(out["interfering"]) == 4 * 14  # 14 interfering quarter teeth, 4 quarters
+def test_nominal_row_is_the_nominal_backlash(studies):
+    """Zero deviations: the worst over the cycle and the revolution is the minimum of
+    backlash() over the cycle's grid of angles, at φ_w = 0 over the z_f tooth angles."""
+    r = studies["per_tooth"]
+    grid = _masked(swgjax.backlash(SMALL, r.cycle.local_angles(), OPTIONS))
+    teeth = _masked(swgjax.backlash(SMALL, T.full_circle(SMALL), OPTIONS))
+    assert r.nominal["cycle"] == pytest.approx(np.nanmin(grid), abs=1e-13)
+    assert r.nominal["revolution"] == pytest.approx(np.nanmin(grid), abs=1e-13)
+    assert r.nominal["position"] == pytest.approx(np.nanmin(teeth), abs=1e-13)
+    np.testing.assert_allclose(np.stack([r.nominal["j_plus"], r.nominal["j_minus"]], -1), teeth, rtol=0, atol=1e-13)
+    assert r.nominal["interfering"] == int(np.sum(np.any(teeth < -CONTACT_TOL, -1)))
+    assert r.nominal["cycle"] > 0  # the test design is nominally free of interference
 
 
-def test_consistent_offsets_equal_a_shifted_tooth():
-    """FS offset ε with the CS space moved along by ζ = ε z_f/z_b is the tooth at φ + ε."""
-    eps = 2e-4
-    out = _row()(_inputs(eps, eps * 140 / 142))
-    phi = swgjax.tooth_angles(SEED)
-    b = swgjax.backlash(SEED, phi=phi + eps, options=swgjax.Options(METHOD))
-    n = len(phi)
-    np.testing.assert_allclose(out["j_plus"][:n], np.asarray(b.j_plus), rtol=0, atol=1e-13)
-    np.testing.assert_allclose(out["j_minus"][:n], np.asarray(b.j_minus), rtol=0, atol=1e-13)
+def test_scopes_are_nested_and_probabilities_are_the_fractions(studies):
+    for r in studies.values():
+        v = r.valid
+        assert v.all() and not r.invalid
+        w = r.worst
+        assert np.all(w["cycle"] <= w["revolution"] + 1e-15) and np.all(w["revolution"] <= w["position"] + 1e-15)
+        for scope in T.SCOPES:
+            k = int(np.sum(w[scope][v] < -CONTACT_TOL))
+            assert r.probability[scope] == S.wilson(k, v.sum(), r.confidence)
+            assert r.probability_exact[scope] == S.clopper_pearson(k, v.sum(), r.confidence)
+        assert 0.1 < r.probability["position"].estimate < r.probability["cycle"].estimate < 0.95
+        assert r.mean.estimate == pytest.approx(np.mean(w["cycle"]), rel=1e-12)
+        assert r.quantiles[0.5].estimate == pytest.approx(np.median(w["cycle"]), rel=1e-12)
+        bad = np.any(np.stack([r.j_plus, r.j_minus], -1) < -CONTACT_TOL, -1)
+        np.testing.assert_array_equal(r.interfering, bad.sum(-1))
+        np.testing.assert_array_equal(w["position"], np.nanmin(np.stack([r.j_plus, r.j_minus], -1), axis=(1, 2)))
 
 
-def test_cs_offset_opens_the_plus_flank_and_closes_the_minus_flank():
-    """Moving every CS space by ζ toward +φ changes g_± by ±r_P ζ, r_P in [r_a2, r_f2]."""
-    zeta = 1e-4
-    zero, moved = _row()(_inputs(0.0, 0.0)), _row()(_inputs(0.0, zeta))
-    g = swgjax.geometry(SEED)
-    for key, side in (("j_plus", 1), ("j_minus", -1)):
-        both = np.isfinite(zero[key]) & np.isfinite(moved[key])
-        rate = side * (moved[key] - zero[key])[both] / zeta  # = r_P of the minimum point, mm
-        assert both.sum() > 100 and np.all((rate >= g.ra2 - 1e-6) & (rate <= g.rf2 + 1e-6)), key
+def test_linearizing_all_deviations_agrees_with_the_exact_globals(studies):
+    """σ = 2 µm of w0, FS thickness and pitch: the worst clearances of the two models
+    differ by < 50 nm per sample (measured: 23 nm at most, 0.8 nm median)."""
+    a, b = studies["all"], studies["per_tooth"]
+    for scope in T.SCOPES:
+        diff = np.abs(a.worst[scope] - b.worst[scope])
+        assert diff.max() < 5e-5 and np.median(diff) < 5e-6, scope
+        assert abs(a.probability[scope].estimate - b.probability[scope].estimate) <= 0.02
 
 
-def test_w0_only_study_agrees_with_a_sweep_of_the_same_designs():
-    r = swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=0.01), 12, seed=4)
-    s = swgjax.sweep({"deformation": SEED.deformation + r.deviations["w0"] / SEED.module}, per_tooth=True)
-    np.testing.assert_allclose(r.min_clearance, s.summary["min_clearance"], rtol=0, atol=1e-13)
-    t = s.per_tooth
-    bad = (t["engaged_plus"] & (np.nan_to_num(t["j_plus"]) < -1e-9)) | (t["engaged_minus"] & (np.nan_to_num(t["j_minus"]) < -1e-9))
-    copies = np.full(36, 4)
-    copies[[0, -1]] = 2  # the teeth on the major and minor axes occur twice in 140, the others 4 times
-    np.testing.assert_array_equal(r.interfering, bad @ copies)
-    assert r.nominal["min_clearance"] == pytest.approx(float(np.nanmin(swgjax.backlash(SEED).j_plus)), abs=1e-13)
+def test_where_reproduces_the_worst(studies):
+    """The first-order clearance at the reported (WG angle, tooth, flank), recomputed from
+    the sample's deviations by the core functions, is the reported worst; the tooth meets
+    the reported space there."""
+    r = studies["all"]
+    cycle = r.cycle
+    tooth_terms, global_terms = TOL.terms()
+    sens = jax.jit(swgjax.cycle_sensitivities, static_argnums=(1, 2, 3, 4))(SMALL, cycle, OPTIONS, tooth_terms, global_terms)
+    full = cycle.meetings(cycle.revolutions)
+    clearances = jax.jit(swgjax.revolution_clearances, static_argnums=(2, 3))
+    glob = T.global_deviations(SMALL, r.deviations, global_terms)
+    for i in (0, 1, 2):
+        sample = swgjax.AsBuiltErrors(r.deviations["pitch_flex"][i], r.deviations["pitch_circular"][i], np.zeros(2), glob[i])
+        j = np.asarray(clearances(sens, sample, cycle, tooth_terms, full))
+        for scope in ("cycle", "revolution"):
+            at = {k: v[i] for k, v in r.where[scope].items()}
+            index, k, side = int(round(at["wg_angle"] / cycle.wg_angle(1))), int(at["tooth"]), int((1 - at["side"]) // 2)
+            assert index < cycle.angles_per_revolution * (1 if scope == "revolution" else cycle.revolutions)
+            assert full["space"][index, k] == at["space"]
+            np.testing.assert_allclose(at["phi"], full["phi"][index, k], rtol=0, atol=1e-9)
+            assert j[index, k, side] == pytest.approx(r.worst[scope][i], abs=1e-14)
+        assert r.worst["cycle"][i] == pytest.approx(np.min(j), abs=1e-14)
+        assert r.worst["revolution"][i] == pytest.approx(np.min(j[: cycle.angles_per_revolution]), abs=1e-14)
 
 
-def test_invalid_samples_are_reported_and_left_out():
-    # σ of w0 so large that some samples get w0 <= 0
-    r = swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=0.2), 16, seed=0, options=swgjax.Options("linear:tip"))
-    assert 0 < len(r.invalid) < 16
+def test_global_deviations_are_exact_and_invalid_samples_are_left_out():
+    """w0 alone (σ so large that some samples get w0 <= 0): each valid sample's worst is the
+    minimum of backlash() of its deviated design over the grid (per_tooth: exact); the
+    invalid samples are reported by index and reason and left out of the statistics."""
+    r = swgjax.tolerance_study(SMALL, swgjax.Tolerances(w0=0.15), 12, seed=0, positions=POSITIONS)
+    assert 0 < len(r.invalid) < 12
     assert all(reason.startswith("deformation=") for _, reason in r.invalid)
-    assert np.all(r.deviations["w0"][[i for i, _ in r.invalid]] <= -SEED.deformation * SEED.module)
     bad = [i for i, _ in r.invalid]
-    assert not r.valid[bad].any() and np.all(np.isnan(r.min_clearance[bad])) and np.all(r.interfering[bad] == -1)
-    assert np.all(np.isfinite(r.min_clearance[r.valid]))
-    k = int(np.sum(r.interfering[r.valid] > 0))
-    assert r.probability.estimate == k / r.valid.sum()
+    assert np.all(r.deviations["w0"][bad] <= -SMALL.deformation * SMALL.module)
+    assert not r.valid[bad].any() and np.all(r.interfering[bad] == -1)
+    for scope in T.SCOPES:
+        assert np.all(np.isnan(r.worst[scope][bad]))
+        k = int(np.sum(r.worst[scope][r.valid] < -CONTACT_TOL))
+        assert r.probability[scope].estimate == k / r.valid.sum()
+    assert np.all(np.isnan(r.where["cycle"]["tooth"][bad]))
+    q = r.cycle.local_angles()
+    for i in np.flatnonzero(r.valid):  # NaN also where nothing engages (a much smaller w0)
+        design = dataclasses.replace(SMALL, deformation=SMALL.deformation + r.deviations["w0"][i] / SMALL.module)
+        grid = _masked(swgjax.backlash(design, q, OPTIONS))
+        want = np.nanmin(grid) if np.isfinite(grid).any() else math.nan
+        assert r.worst["cycle"][i] == pytest.approx(want, abs=1e-13, nan_ok=True)
+    assert np.isfinite(r.worst["cycle"][r.valid]).sum() >= 4
 
 
 def test_binomial_intervals_against_closed_forms():
@@ -121,17 +148,38 @@ def test_quantile_interval_covers_the_true_median():
     assert hits / reps >= 0.94  # distribution-free: coverage >= 95% up to sampling error
 
 
+def test_tolerance_terms():
+    assert TOL.terms() == (("root", "space"), ("deformation", "shift_flex"))
+    t = swgjax.Tolerances(roller_angle=1e-3, rollers=1e-3, runout=1e-3)
+    assert t.terms() == (("radial", "tangential"), ("roller_angle", "roller_0", "roller_1", "roller_2", "roller_3"))
+
+
+W0 = swgjax.Tolerances(w0=1e-3)
+
+
 @pytest.mark.parametrize(
     "call, match",
     [
         (lambda: swgjax.Tolerances(w0=-1e-3), "w0=-0.001"),
         (lambda: swgjax.Tolerances(pitch_flex=math.inf), "pitch_flex"),
-        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=1e-3), 0), "samples=0"),
-        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=1e-3), 4, confidence=1.0), "confidence"),
-        (lambda: swgjax.tolerance_study(SEED, {"w0": 1e-3}, 4), "Tolerances"),
-        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=1e-3), 4, options=swgjax.Options("exact")), "method"),
-        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(w0=1e-3), 4, options=swgjax.Options(masked=False)), "masked=True"),
-        (lambda: swgjax.tolerance_study(SEED, swgjax.Tolerances(), 4), "tolerances are all 0"),
+        (lambda: swgjax.Tolerances(rollers=-1.0), "tolerance rollers=-1.0 is invalid"),
+        (lambda: swgjax.tolerance_study(SMALL, W0, 0), "samples=0"),
+        (lambda: swgjax.tolerance_study(SMALL, W0, 4, confidence=1.0), "confidence"),
+        (lambda: swgjax.tolerance_study(SMALL, {"w0": 1e-3}, 4), "Tolerances"),
+        (lambda: swgjax.tolerance_study(SMALL, W0, 4, options=swgjax.Options("exact")), "method"),
+        (lambda: swgjax.tolerance_study(SMALL, W0, 4, options=swgjax.Options(masked=False)), "masked=True"),
+        (lambda: swgjax.tolerance_study(SMALL, swgjax.Tolerances(), 4), "tolerances are all 0"),
+        (lambda: swgjax.tolerance_study(SMALL, W0, 4, positions=0), "positions=0 is invalid"),
+        (lambda: swgjax.tolerance_study(SMALL, W0, 4, positions=2.5), "positions=2.5 is invalid"),
+        (lambda: swgjax.tolerance_study(SMALL, W0, 4, linearize="none"), "linearize='none' is invalid: allowed are 'per_tooth', 'all'"),
+        (
+            lambda: swgjax.tolerance_study(swgjax.Design(**dict(SEED, wave_generator="cosine")), swgjax.Tolerances(rollers=1e-3), 4),
+            "rollers=0.001 needs a four_roller wave generator, not 'cosine'",
+        ),
+        (
+            lambda: swgjax.tolerance_study(swgjax.Design(**dict(SEED, z_flex=142, z_circular=144)), W0, 4),
+            "z_flex=142 is invalid for the mesh cycle: allowed is a multiple of 4",
+        ),
     ],
 )
 def test_bad_input(call, match):

@@ -37,9 +37,15 @@ The optional config of swgjax tolerance --config FILE.toml:
   space_circular = 0.0    # CS space width on r_2, mm
   pitch_flex = 0.001      # FS single pitch deviation per tooth, mm of arc on r_1
   pitch_circular = 0.0    # CS single pitch deviation per space, mm of arc on r_2
-  roller_angle_deg = 0.0  # four-roller contact angle beta, degrees
+  roller_angle_deg = 0.0  # four-roller contact angle beta (all rollers together), degrees
+  rollers_deg = 0.0       # each of the four rollers' angle independently, degrees
+  runout = 0.0            # CS runout: each component (x, y) of the CS centre offset, mm
   [backlash]              # optional, as for sweep (or --method)
   method = "arclength"
+
+Every sample is judged over the full mesh cycle (every FS tooth against every CS space it
+meets, at --positions WG angles per FS pitch), over the first WG revolution and at the
+assembly position phi_w = 0 alone; see docs/robust.md.
 """
 
 from __future__ import annotations
@@ -68,6 +74,8 @@ from .._cli_common import (
     design_from_args,
     input_file,
     save_figure,
+    table,
+    um,
     write_json,
 )
 from .._io import design_from_dict, design_to_dict, field_of_key, from_file_units, key_of_field, load_design, read_toml, to_file_units
@@ -96,9 +104,9 @@ SWEEP_ARTIFACTS = {
     "pareto.png": "uniformity against min clearance, Pareto front marked",
 }
 TOLERANCE_ARTIFACTS = {
-    "tolerance.npz": "per-sample clearances, interference counts, validity and deviations",
-    "tolerance.json": "the result (as --json)",
-    "tolerance.png": "the min-clearance histogram (as --plot)",
+    "tolerance.npz": "per sample: the worst clearance per scope and where it occurs, the clearances at phi_w = 0, validity and deviations",
+    "tolerance.json": "the result per scope (as --json)",
+    "tolerance.png": "the distributions of the worst clearance per scope (as --plot)",
 }
 
 SWEEP_KEYS = ("sampler", "count", "seed", "chunk_size", "per_tooth")
@@ -113,7 +121,9 @@ SIGMAS = {
     "space_circular": ("space_circular", "mm", "the CS space width on r_2"),
     "pitch_flex": ("pitch_flex", "mm", "each FS tooth's single pitch deviation (arc on r_1)"),
     "pitch_circular": ("pitch_circular", "mm", "each CS space's single pitch deviation (arc on r_2)"),
-    "roller_angle_deg": ("roller_angle", "deg", "the four-roller contact angle beta"),
+    "roller_angle_deg": ("roller_angle", "deg", "the four-roller contact angle beta (all four rollers together)"),
+    "rollers_deg": ("rollers", "deg", "each of the four rollers' angle, independently (four_roller)"),
+    "runout": ("runout", "mm", "each component (x, y) of the CS centre offset (runout)"),
 }
 """``[tolerances]`` key (and ``--sigma-*`` flag) -> (:class:`swgjax.Tolerances` field, unit, help)."""
 _TOLERANCE_TABLES = {"tolerances": tuple(SIGMAS), "backlash": BACKLASH_KEYS}
@@ -138,11 +148,12 @@ def register(subparsers) -> None:
 
     t = subparsers.add_parser(
         "tolerance",
-        help="Monte Carlo of min clearance and interference probability under tolerances",
+        help="Monte Carlo of the worst clearance over the mesh cycle and the interference probability under tolerances",
         description=_lead(
-            "Normal deviations of w0, tooth thickness, pitch and beta around a design: the interference "
-            "probability and the min clearance, with confidence intervals. Give at least one sigma > 0, by "
-            "--sigma-* flags or the [tolerances] table of --config."
+            "Normal deviations of w0, tooth thickness, pitch per tooth and per space, beta, each roller and the CS "
+            "runout around a design: per sample the worst clearance over the full mesh cycle, the first WG revolution "
+            "and phi_w = 0, and the interference probability of each, with confidence intervals. Give at least one "
+            "sigma > 0, by --sigma-* flags or the [tolerances] table of --config."
         )
         + _TOLERANCE_DOC,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -153,10 +164,18 @@ def register(subparsers) -> None:
     t.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the normal deviates (numpy default_rng; default 0)")
     t.add_argument("--method", metavar="METHOD", help="backlash method: a preset (ivanov, shen, displacement, arclength) or POSITIONING:METRIC (default arclength, or [backlash] method)")
     t.add_argument("--confidence", type=float, default=0.95, metavar="C", help="level of every interval, 0 < C < 1 (default 0.95)")
+    t.add_argument("--positions", type=int, default=4, metavar="N", help="WG angles per FS pitch of tooth travel: the WG step is 360/(z_b N) deg (default 4)")
+    t.add_argument(
+        "--linearize",
+        default="per_tooth",
+        metavar="MODEL",
+        help="per_tooth: w0, thickness, beta and the rollers exact per sample, the per-tooth pitch errors and the runout "
+        "to first order; all: every deviation to first order about the nominal design (faster) (default per_tooth)",
+    )
     for key, (_, unit, what) in SIGMAS.items():
         t.add_argument(_sigma_flag(key), type=float, metavar=unit.upper(), help=f"sigma of {what}, {unit} (default 0)")
-    add_json_argument(t, "the result (sigmas, interference probability with Wilson and Clopper-Pearson intervals, min clearance statistics)")
-    add_plot_argument(t, "the histogram of the min clearance")
+    add_json_argument(t, "the result (sigmas, the mesh cycle, per scope the interference probability with Wilson and Clopper-Pearson intervals, the nominal and median worst clearance and where the nominal worst occurs)")
+    add_plot_argument(t, "the distributions of the worst clearance over the cycle, the first revolution and at phi_w = 0")
     add_out_argument(t, TOLERANCE_ARTIFACTS)
     _common(t)
     t.set_defaults(func=run_tolerance)
@@ -420,42 +439,139 @@ def tolerances_from_args(args):
     return Tolerances(**sigmas), _options(cfg.get("backlash", {}), where, args.method)
 
 
+SCOPE_NAMES = {"cycle": "full cycle", "revolution": "first revolution", "position": "phi_w = 0"}
+"""How ``swgjax tolerance`` names the scopes of the study (:data:`swgjax._sweep._tolerance.SCOPES`)."""
+
+
+def _check_study_flags(args) -> None:
+    """``--samples``, ``--confidence``, ``--positions``, ``--linearize``: one-line errors."""
+    from ._tolerance import LINEARIZE
+
+    integer("--samples", args.samples)
+    if not 0 < args.confidence < 1:
+        raise ValueError(f"--confidence={args.confidence!r} is invalid: allowed is 0 < C < 1")
+    integer("--positions", args.positions)
+    if args.linearize not in LINEARIZE:
+        raise ValueError(f"--linearize={args.linearize!r} is invalid: allowed are {', '.join(LINEARIZE)}")
+
+
+def _median(x) -> float:
+    x = x[np.isfinite(x)]
+    return float(np.median(x)) if len(x) else math.nan
+
+
+def _nominal_where(r, scope: str) -> dict:
+    """Where the nominal worst of ``scope`` occurs: WG angle (deg), FS tooth, CS space, flank
+    (+1/−1) and the tooth's angle from its lobe's major axis (deg)."""
+    w = r.nominal["where"][scope]
+    phi = float(w["phi"])
+    return {
+        "wg_angle_deg": math.degrees(float(w["wg_angle"])),
+        "tooth": int(w["tooth"]),
+        "space": int(w["space"]),
+        "flank": int(w["side"]),
+        "tooth_angle_deg": math.degrees(phi - math.pi * round(phi / math.pi)),
+    }
+
+
 def tolerance_payload(design, tol, r) -> dict:
-    """The JSON result of ``swgjax tolerance`` (lengths in mm, the β sigma in degrees)."""
-    p, e = r.probability, r.probability_exact
-    sigma = {k: round(float(to_file_units(f, getattr(tol, f))), 12) if u == "deg" else getattr(tol, f) for k, (f, u, _) in SIGMAS.items()}
+    """The JSON result of ``swgjax tolerance`` (lengths in mm, angles in degrees)."""
+    sigma = {k: round(float(math.degrees(getattr(tol, f))), 12) if u == "deg" else getattr(tol, f) for k, (f, u, _) in SIGMAS.items()}
+    c = r.cycle
+    scopes = {}
+    for scope in SCOPE_NAMES:
+        p, e = r.probability[scope], r.probability_exact[scope]
+        scopes[scope] = {
+            "interference_probability": {"estimate": p.estimate, "wilson": [p.low, p.high], "clopper_pearson": [e.low, e.high]},
+            "nominal_worst_mm": r.nominal[scope],
+            "median_worst_mm": _median(r.worst[scope][r.valid]),
+        }
+        if scope in r.nominal["where"]:
+            scopes[scope]["nominal_where"] = _nominal_where(r, scope)
     return {
         "design": design_to_dict(design),
         "sigma": sigma,
         "backlash": dataclasses.asdict(r.options),
+        "linearize": r.linearize,
+        "mesh_cycle": {
+            "positions": c.positions,
+            "wg_step_deg": math.degrees(c.wg_angle(1)),
+            "classes": c.classes,
+            "spaces_per_tooth": c.spaces_per_tooth,
+            "revolutions": c.revolutions,
+        },
         "samples": len(r.valid),
         "valid": int(r.valid.sum()),
+        "invalid": [[i, reason] for i, reason in r.invalid],
         "confidence": r.confidence,
-        "interference_probability": {"estimate": p.estimate, "wilson": [p.low, p.high], "clopper_pearson": [e.low, e.high]},
-        "min_clearance_mm": {"nominal": r.nominal["min_clearance"], "mean": list(r.mean), "quantiles": {str(q): list(iv) for q, iv in r.quantiles.items()}},
+        "scopes": scopes,
+        "cycle_worst_mm": {"mean": list(r.mean), "quantiles": {str(q): list(iv) for q, iv in r.quantiles.items()}},
     }
+
+
+def _report(r) -> None:
+    """The per-scope summary of a tolerance study on stdout."""
+    level = f"{100 * r.confidence:g}%"
+    c = r.cycle
+    print(f"{int(r.valid.sum())} of {len(r.valid)} samples valid; {len(r.invalid)} invalid")
+    for index, reason in r.invalid[:5]:
+        print(f"  invalid sample {index}: {reason}")
+    print(
+        f"mesh cycle {c.z_flex}/{c.z_circular}: each FS tooth meets {c.spaces_per_tooth} of the {c.z_circular} CS spaces, "
+        f"full cycle {c.revolutions} WG revolutions; {c.positions} WG angles per FS pitch (WG step {math.degrees(c.wg_angle(1)):.4g} deg); "
+        f"linearize {r.linearize}"
+    )
+    rows = []
+    for scope, name in SCOPE_NAMES.items():
+        p, e = r.probability[scope], r.probability_exact[scope]
+        rows.append(
+            [
+                name,
+                f"{p.estimate:.4f}",
+                f"[{p.low:.4f}, {p.high:.4f}]",
+                f"[{e.low:.4f}, {e.high:.4f}]",
+                um(r.nominal[scope]),
+                um(_median(r.worst[scope][r.valid])),
+            ]
+        )
+    header = ["scope", "P(interference)", f"{level} Wilson", f"{level} Clopper-Pearson", "nominal worst [um]", "median worst [um]"]
+    print(table(header, rows, align="lrrrrr", sep="  "))
+    for scope in ("cycle", "revolution"):
+        if not math.isfinite(r.nominal[scope]):
+            continue
+        w = _nominal_where(r, scope)
+        sign = "+" if w["flank"] > 0 else "-"
+        print(
+            f"nominal worst over the {SCOPE_NAMES[scope]} at WG angle {w['wg_angle_deg']:.3f} deg: FS tooth {w['tooth']} in CS space "
+            f"{w['space']}, {sign} flank, {w['tooth_angle_deg']:.3f} deg from the major axis"
+        )
+    print(f"worst over the full cycle: mean {r.mean.estimate * UM:.3f} um  {level} CI [{r.mean.low * UM:.3f}, {r.mean.high * UM:.3f}]")
+    for q, iv in r.quantiles.items():
+        print(f"  quantile {q:<6g} {iv.estimate * UM:9.3f} um  {level} CI [{iv.low * UM:.3f}, {iv.high * UM:.3f}]")
 
 
 def run_tolerance(args) -> int:
     from ._figures import tolerance_figure
-    from ._tolerance import tolerance_study
+    from ._tolerance import SCOPES, tolerance_study
 
     check_outputs(args)
-    integer("--samples", args.samples)
-    if not 0 < args.confidence < 1:
-        raise ValueError(f"--confidence={args.confidence!r} is invalid: allowed is 0 < C < 1")
+    _check_study_flags(args)
     tol, options = tolerances_from_args(args)
     devices = cpu_devices(args.cpu_devices)
     design = design_from_args(args)
-    r = tolerance_study(design, tol, args.samples, seed=args.seed, options=options, confidence=args.confidence, devices=devices, progress=not args.quiet)
-    level = f"{100 * r.confidence:g}%"
-    p, e = r.probability, r.probability_exact
-    print(f"{int(r.valid.sum())} of {len(r.valid)} samples valid; {len(r.invalid)} invalid")
-    print(f"nominal min clearance {r.nominal['min_clearance'] * UM:.3f} um, {int(r.nominal['interfering'])} interfering teeth of {len(r.phi)}")
-    print(f"interference probability {p.estimate:.4f}  {level} Wilson [{p.low:.4f}, {p.high:.4f}]  Clopper-Pearson [{e.low:.4f}, {e.high:.4f}]")
-    print(f"min clearance mean {r.mean.estimate * UM:.3f} um  {level} CI [{r.mean.low * UM:.3f}, {r.mean.high * UM:.3f}]")
-    for q, iv in r.quantiles.items():
-        print(f"  quantile {q:<6g} {iv.estimate * UM:9.3f} um  {level} CI [{iv.low * UM:.3f}, {iv.high * UM:.3f}]")
+    r = tolerance_study(
+        design,
+        tol,
+        args.samples,
+        seed=args.seed,
+        options=options,
+        confidence=args.confidence,
+        positions=args.positions,
+        linearize=args.linearize,
+        devices=devices,
+        progress=not args.quiet,
+    )
+    _report(r)
     payload = tolerance_payload(design, tol, r)
     figure = tolerance_figure(r) if args.plot or args.out else None
     if args.json:
@@ -467,11 +583,13 @@ def run_tolerance(args) -> int:
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
+        where = {f"where_{scope}_{k}": v for scope, w in r.where.items() for k, v in w.items()}
         np.savez_compressed(
             out / "tolerance.npz",
-            min_clearance=r.min_clearance,
-            min_plus=r.min_plus,
-            min_minus=r.min_minus,
+            **{f"worst_{scope}": r.worst[scope] for scope in SCOPES},
+            **where,
+            j_plus=r.j_plus,
+            j_minus=r.j_minus,
             interfering=r.interfering,
             valid=r.valid,
             phi=r.phi,
