@@ -31,6 +31,8 @@ from ._design import REAL_FIELDS as REAL_FIELDS
 from ._design import STATIC_FIELDS as STATIC_FIELDS
 from ._design import Design as Design
 from ._design import seed_design as seed_design
+from ._distributed import Cluster as Cluster
+from ._distributed import initialize_distributed as initialize_distributed
 from ._geometry import Geometry as Geometry
 from ._geometry import geometry as geometry
 from ._io import TOML_KEYS as TOML_KEYS

@@ -16,12 +16,14 @@ import json
 import math
 import os
 import sys
+import textwrap
 import time
 from pathlib import Path
 
 import numpy as np
 
 from ._design import seed_design
+from ._distributed import Cluster, checked_cluster
 from ._io import load_design
 from ._rim import DEFAULT_STRAIN_LIMIT, check_rim_strain, max_rim_bending_strain
 from ._units import UM
@@ -61,6 +63,29 @@ def add_plot_argument(parser, what: str) -> None:
 
 def add_quiet_argument(parser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+DISTRIBUTED_FLAGS = ("--coordinator", "--num-processes", "--process-id")
+"""The flags of a multi-process run, as the arguments of ``jax.distributed.initialize``."""
+
+
+def add_distributed_arguments(parser) -> None:
+    """``--coordinator HOST:PORT --num-processes N --process-id I`` (all three or none)."""
+    text = (
+        "Start the same command in N processes (e.g. one per node), each with its --process-id; "
+        "they join through jax.distributed before any computation. Every process evaluates its "
+        "shards of each chunk; process 0 writes every result and prints the summary, the others "
+        "print only errors."
+    )
+    g = parser.add_argument_group("multi-process run", textwrap.fill(text, 86))
+    g.add_argument("--coordinator", metavar="HOST:PORT", help="address of process 0, which serves the coordinator there (reachable from every process)")
+    g.add_argument("--num-processes", type=int, metavar="N", help="number of processes of the run, N >= 1")
+    g.add_argument("--process-id", type=int, metavar="I", help="this process, 0 <= I < N; process 0 writes the results")
+
+
+def cluster_from_args(args) -> Cluster:
+    """The :class:`swgjax._distributed.Cluster` of the multi-process flags (checked; none: one process)."""
+    return checked_cluster({flag: getattr(args, flag[2:].replace("-", "_")) for flag in DISTRIBUTED_FLAGS})
 
 
 class _Renamed(argparse.Action):

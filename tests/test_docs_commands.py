@@ -1,7 +1,9 @@
 """Every command line shown in README.md and docs/*.md runs as written.
 
 The ``swgjax ...`` lines of the sh/bash blocks are run in a fresh folder (with the
-repository's ``examples/`` beside them, as from the repository root) and must exit 0.
+repository's ``examples/`` beside them, as from the repository root) and must exit 0; the
+commands of a line ``swgjax ... & swgjax ...`` run at the same time (the processes of a
+multi-process run).
 ``make ...`` lines are the suite and CI themselves, and ``pip``/``python -m venv``/
 ``python -m pytest`` lines set up this very environment: they are not re-run. Benchmark
 lines (``python benchmarks/...``) take minutes each and are measured, not tested: their
@@ -74,14 +76,24 @@ def workdir(tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.parametrize("doc,line", SWGJAX, ids=[f"{d}: {c[:60]}" for d, c in SWGJAX])
 def test_documented_command_runs(doc, line, workdir):
-    args = shlex.split(line)[1:]
+    commands = [shlex.split(part) for part in line.split(" & ")]
+    assert all(words[0] == "swgjax" for words in commands), f"{doc}: `{line}`: every command of the line must be swgjax"
     # the test run's compilation cache (tests/conftest.py), shared with the other tests
     cache = os.environ.get("SWGJAX_TEST_JAX_CACHE", str(workdir / ".cache"))
     env = dict(os.environ, SWGJAX_CACHE_DIR=cache, MPLBACKEND="Agg")
-    out = subprocess.run(
-        [sys.executable, "-m", "swgjax", *args], cwd=workdir, env=env, capture_output=True, text=True, timeout=1200
-    )
-    assert out.returncode == 0, f"{doc}: `{line}` exited {out.returncode}:\n{out.stderr[-3000:]}"
+    procs = [
+        subprocess.Popen([sys.executable, "-m", "swgjax", *words[1:]], cwd=workdir, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for words in commands
+    ]
+    try:
+        for p in procs:
+            _, err = p.communicate(timeout=1200)
+            assert p.returncode == 0, f"{doc}: `{line}` exited {p.returncode}:\n{err[-3000:]}"
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
 
 
 @pytest.mark.parametrize("doc,line", BENCHMARKS, ids=[f"{d}: {c[:60]}" for d, c in BENCHMARKS])

@@ -59,17 +59,20 @@ from .._cli_common import (
     Progress,
     add_config_argument,
     add_design_argument,
+    add_distributed_arguments,
     add_json_argument,
     add_out_argument,
     add_plot_argument,
     add_quiet_argument,
     add_renamed,
     check_outputs,
+    cluster_from_args,
     design_from_args,
     input_file,
     save_figure,
     write_json,
 )
+from .._distributed import joined, runtime_stdout
 from .._io import design_from_dict, design_to_dict, field_of_key, from_file_units, key_of_field, load_design, read_toml, to_file_units
 from .._options import Options
 from .._rim import DEFAULT_STRAIN_LIMIT, check_rim_strain
@@ -176,18 +179,20 @@ def _common(p) -> None:
         "--cpu-devices",
         type=int,
         metavar="N",
-        help="shard over N CPU devices (e.g. one per core). The count is fixed when JAX starts: an error if "
+        help="shard over N CPU devices (e.g. one per core; per process in a multi-process run). The count is fixed when JAX starts: an error if "
         "JAX already runs with another count in this process (e.g. main() called after other JAX work)",
     )
     add_quiet_argument(p)
     add_renamed(p, "--no-progress", "--quiet")
+    add_distributed_arguments(p)
 
 
 def cpu_devices(n):
-    """The ``n`` CPU devices of ``--cpu-devices n`` (None: None, the default devices).
+    """The CPU devices of ``--cpu-devices n``, n per process (None: None, the default devices).
 
     Sets ``jax_num_cpu_devices``, which JAX reads when its backend starts; once started,
     the count cannot change, so a different count is a one-line error (never a restart).
+    In a multi-process run the devices of every process are returned.
     """
     if n is None:
         return None
@@ -196,13 +201,13 @@ def cpu_devices(n):
         jax.config.update("jax_num_cpu_devices", n)
     except RuntimeError:  # the backend has started; fine if it has n CPU devices
         pass
-    devices = jax.devices("cpu")
-    if len(devices) != n:
+    local = jax.local_devices(backend="cpu")
+    if len(local) != n:
         raise ValueError(
-            f"--cpu-devices={n} cannot be applied: JAX has already started in this process with {len(devices)} "
+            f"--cpu-devices={n} cannot be applied: JAX has already started in this process with {len(local)} "
             "CPU device(s), and the count is fixed when JAX starts: run the command in a new process"
         )
-    return devices
+    return jax.devices("cpu")
 
 
 def _callable(spec, where: str):
@@ -356,26 +361,35 @@ def _file_value(field, value) -> str:
 
 
 def run_sweep(args) -> int:
-    from ._figures import heatmap_figure, pareto_figure
     from ._run import sweep
     from ._sampling import sample
 
     check_outputs(args)
-    devices = cpu_devices(args.cpu_devices)  # before any JAX work (the base design's rim check)
-    c = load_config(args.config, args)
-    say = Progress("sweep", args.quiet)
-    values = sample(c["bounds"], c["count"], c["sampler"], c["seed"])
-    say(f"{len(next(iter(values.values())))} designs sampled ({c['sampler']}), method {c['options'].method}")
-    result = sweep(
-        values,
-        base=c["base"],
-        options=c["options"],
-        metrics=c["metrics"],
-        per_tooth=c["per_tooth"],
-        chunk_size=c["chunk_size"],
-        devices=devices,
-        progress=not args.quiet,
-    )
+    with joined(cluster_from_args(args)) as cluster:  # before any JAX work (the base design's rim check)
+        devices = cpu_devices(args.cpu_devices)
+        c = load_config(args.config, args)
+        quiet = args.quiet or not cluster.writes
+        say = Progress("sweep", quiet)
+        values = sample(c["bounds"], c["count"], c["sampler"], c["seed"])
+        say(f"{len(next(iter(values.values())))} designs sampled ({c['sampler']}), method {c['options'].method}")
+        with runtime_stdout(cluster):
+            result = sweep(
+                values,
+                base=c["base"],
+                options=c["options"],
+                metrics=c["metrics"],
+                per_tooth=c["per_tooth"],
+                chunk_size=c["chunk_size"],
+                devices=devices,
+                progress=not quiet,
+            )
+        return _write_sweep(args, c, result, cluster.num_processes) if cluster.writes else 0
+
+
+def _write_sweep(args, c: dict, result, processes: int) -> int:
+    """Files, figures and the printed summary of ``swgjax sweep`` (process 0)."""
+    from ._figures import heatmap_figure, pareto_figure
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.save_npz(out / "sweep.npz")
@@ -385,7 +399,8 @@ def run_sweep(args) -> int:
     save_figure(pareto_figure(result, c["uniformity"]), out / "pareto.png")
     s, v = result.summary, result.valid
     free = v & (s["interfering"] == 0) & (s["engaged"] > 0)
-    print(f"{v.sum()} of {len(v)} designs valid and evaluated on {result.devices} device(s); {len(result.invalid)} invalid")
+    where = f"{result.devices} device(s)" + (f" of {processes} processes" if processes > 1 else "")
+    print(f"{v.sum()} of {len(v)} designs valid and evaluated on {where}; {len(result.invalid)} invalid")
     for index, reason in result.invalid[:5]:
         print(f"  invalid design {index}: {reason}")
     print(f"interference-free (and engaged): {free.sum()} designs")
@@ -437,7 +452,6 @@ def tolerance_payload(design, tol, r) -> dict:
 
 
 def run_tolerance(args) -> int:
-    from ._figures import tolerance_figure
     from ._tolerance import tolerance_study
 
     check_outputs(args)
@@ -445,9 +459,27 @@ def run_tolerance(args) -> int:
     if not 0 < args.confidence < 1:
         raise ValueError(f"--confidence={args.confidence!r} is invalid: allowed is 0 < C < 1")
     tol, options = tolerances_from_args(args)
-    devices = cpu_devices(args.cpu_devices)
-    design = design_from_args(args)
-    r = tolerance_study(design, tol, args.samples, seed=args.seed, options=options, confidence=args.confidence, devices=devices, progress=not args.quiet)
+    with joined(cluster_from_args(args)) as cluster:  # before any JAX work (the design's rim check)
+        devices = cpu_devices(args.cpu_devices)
+        design = design_from_args(args)
+        with runtime_stdout(cluster):
+            r = tolerance_study(
+                design,
+                tol,
+                args.samples,
+                seed=args.seed,
+                options=options,
+                confidence=args.confidence,
+                devices=devices,
+                progress=not (args.quiet or not cluster.writes),
+            )
+        return _write_tolerance(args, design, tol, r) if cluster.writes else 0
+
+
+def _write_tolerance(args, design, tol, r) -> int:
+    """The printed result and the files of ``swgjax tolerance`` (process 0)."""
+    from ._figures import tolerance_figure
+
     level = f"{100 * r.confidence:g}%"
     p, e = r.probability, r.probability_exact
     print(f"{int(r.valid.sum())} of {len(r.valid)} samples valid; {len(r.invalid)} invalid")
