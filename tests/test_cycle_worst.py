@@ -243,3 +243,55 @@ def test_softmin_gradient_by_reverse_and_forward_mode_against_central_difference
     assert np.isfinite(reverse) and abs(float(reverse)) > 1e-3
     assert float(reverse) == pytest.approx(float(central), rel=1e-6)
     assert float(forward) == pytest.approx(float(reverse), rel=1e-12)
+
+
+AS_BUILT_TOOTH = ("root", "space", "radial", "tangential")
+AS_BUILT_GLOBAL = ("deformation", "roller_0", "roller_1", "roller_2", "roller_3")
+
+
+def _as_built_sample(design, scale, rng_seed=11):
+    rng = np.random.default_rng(rng_seed)
+    g = swgjax.geometry(design)
+    return swgjax.AsBuiltErrors(
+        root=jnp.asarray(scale * rng.normal(0, 2e-3, design.z_flex) / float(g.r1)),
+        space=jnp.asarray(scale * rng.normal(0, 2e-3, design.z_circular) / float(g.r2)),
+        runout=jnp.asarray(scale * np.array([2e-3, -1.5e-3])),  # CS eccentricity, mm, CS frame
+        glob=jnp.asarray(scale * np.r_[1e-3 / design.module, np.radians([0.05, -0.04, 0.03, 0.06])]),
+    )
+
+
+@pytest.mark.parametrize("name", ["40/42", "40/44"])
+def test_runout_and_roller_errors_to_first_order_against_the_brute_force(name):
+    # The brute force turns the CS eccentricity into the WG frame at every WG angle and
+    # solves the ring on the as-built rollers; the first-order model sees the runout as
+    # components along and across each space's axis. The worst over the full cycle
+    # agrees to second order (the error falls by ~4 when every error halves), and the
+    # class decomposition equals the pair-by-pair minimum exactly.
+    design = swgjax.Design(**DESIGNS[name])
+    cycle = swgjax.MeshCycle.of(design, POSITIONS)
+    sens = SENS(design, cycle, OPTIONS, AS_BUILT_TOOTH, AS_BUILT_GLOBAL)
+    gaps = []
+    for scale in (1.0, 0.5):
+        e = _as_built_sample(design, scale)
+        worst = WORST(sens, e, cycle, AS_BUILT_TOOTH)
+        assert float(worst.value) == pytest.approx(float(PAIRS(sens, e, cycle, AS_BUILT_TOOTH)), abs=1e-15)
+        brute = swgjax.cycle_brute_force(design, e, cycle, OPTIONS, AS_BUILT_GLOBAL)
+        linear = np.asarray(swgjax.revolution_clearances(sens, e, cycle, AS_BUILT_TOOTH, cycle.meetings(cycle.revolutions)))
+        both = np.isfinite(brute) & np.isfinite(linear)
+        assert both.mean() > 0.3
+        gaps.append((abs(float(worst.value) - np.min(brute)), np.median(np.abs(brute - linear)[both])))
+    assert gaps[0][0] < 2e-5  # mm at 2 µm pitch/runout and 3 arcmin rollers
+    assert 2.5 < gaps[0][1] / gaps[1][1] < 6.0, gaps  # pointwise: second order
+
+
+def test_study_with_runout_and_rollers_reports_out_of_range_samples():
+    design = swgjax.Design(**DESIGNS["40/42"])
+    tol = swgjax.Tolerances(runout=0.002, rollers=math.radians(0.05), pitch_flex=0.001)
+    kw = dict(options=swgjax.Options("arclength:tip"), positions=1)
+    a = swgjax.tolerance_study(design, tol, 24, linearize="all", **kw)
+    b = swgjax.tolerance_study(design, tol, 24, linearize="per_tooth", **kw)
+    assert np.all(a.valid) and np.max(np.abs(a.worst["cycle"] - b.worst["cycle"])) < 1e-4
+    wild = swgjax.tolerance_study(design, swgjax.Tolerances(rollers=design.roller_angle / 3, runout=0.01), 12, **kw)
+    reasons = [r for _, r in wild.invalid]
+    assert any("rollers" in r and "roller_angle" in r for r in reasons) and any("runout" in r for r in reasons)
+    assert not wild.valid[[i for i, _ in wild.invalid]].any()
