@@ -120,12 +120,15 @@ def runs(tmp_path_factory):
     return r
 
 
-def _assert_npz_equal(a: Path, b: Path) -> None:
+def _assert_npz_equal(a: Path, b: Path, atol: float = 0.0) -> None:
     x, y = np.load(a), np.load(b)
     assert sorted(x) == sorted(y)
     for k in x:
         assert x[k].dtype == y[k].dtype and x[k].shape == y[k].shape, k
-        assert np.array_equal(x[k], y[k], equal_nan=x[k].dtype.kind == "f"), k  # bitwise up to NaN payloads
+        if atol and x[k].dtype.kind == "f":
+            np.testing.assert_allclose(x[k], y[k], rtol=0, atol=atol, err_msg=k)
+        else:
+            assert np.array_equal(x[k], y[k], equal_nan=x[k].dtype.kind == "f"), k  # bitwise up to NaN payloads
 
 
 def _files(folder: Path) -> list[str]:
@@ -156,7 +159,11 @@ def test_two_process_tolerance_equals_one_process_and_two_devices(runs):
     one, forced, (zero, _) = runs["tol_one"][0], runs["tol_forced"][0], runs["tol_two"]
     for other in (forced, zero):
         assert _files(other["cwd"] / "out") == _files(one["cwd"] / "out") == ["tolerance.json", "tolerance.npz", "tolerance.png"]
-        _assert_npz_equal(one["cwd"] / "out" / "tolerance.npz", other["cwd"] / "out" / "tolerance.npz")
+        # The per-sample program (coefficients on the cycle grid, then the first-order
+        # combination) is compiled for a different number of rows per device, and XLA's
+        # fusion of the per-tooth clearances at phi_w = 0 then differs in the last bit
+        # (measured 2.8e-17 mm); the worst clearances and every count are bitwise equal.
+        _assert_npz_equal(one["cwd"] / "out" / "tolerance.npz", other["cwd"] / "out" / "tolerance.npz", atol=1e-15)
         assert json.loads((other["cwd"] / "out" / "tolerance.json").read_text()) == json.loads((one["cwd"] / "out" / "tolerance.json").read_text())
         assert other["stdout"] == one["stdout"]
     assert "6 of 6 samples valid" in one["stdout"]
