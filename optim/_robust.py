@@ -65,7 +65,7 @@ class Robust:
     seed: int = 0
     p_max: float = 0.01
     positions: int = 4
-    tau: float = 5e-5
+    tau: float = 2e-4
     width: float = 5e-4
     verify_samples: int = 100_000
     verify_seed: int = 1
