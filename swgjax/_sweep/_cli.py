@@ -439,19 +439,18 @@ def tolerances_from_args(args):
 
     cfg = _read_config(args.config, _TOLERANCE_TABLES) if args.config else {}
     table = cfg.get("tolerances", {})
-    sigmas = {}
-    for key, (field, unit, _) in SIGMAS.items():
+    values = {}
+    for key, (_, unit, _) in SIGMAS.items():
         flag = _sigma_flag(key)
         given = getattr(args, "sigma_" + key)
         if given is not None and key in table:
             raise ValueError(f"the sigma {key} is given twice: by {flag} and by {args.config} [tolerances] {key}: give one")
         name = flag if given is not None else f"{args.config}: [tolerances] {key}"
-        value = number(name, given if given is not None else table.get(key, 0.0), low=0.0, unit=unit)
-        sigmas[field] = math.radians(value) if unit == "deg" else value
-    if not any(sigmas.values()):
+        values[key] = number(name, given if given is not None else table.get(key, 0.0), low=0.0, unit=unit)
+    if not any(values.values()):
         raise ValueError("tolerances are all 0: allowed is at least one sigma > 0 (a --sigma-* flag or the [tolerances] table of --config)")
     where = f"{args.config}: [backlash]" if args.config else "[backlash]"
-    return Tolerances(**sigmas), _options(cfg.get("backlash", {}), where, args.method)
+    return Tolerances.from_table(values, "[tolerances]"), _options(cfg.get("backlash", {}), where, args.method)
 
 
 SCOPE_NAMES = {"cycle": "full cycle", "revolution": "first revolution", "position": "phi_w = 0"}
