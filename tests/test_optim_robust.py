@@ -20,6 +20,7 @@ SEED = swgjax.seed_design()
 CHEAP = swgjax.Options("displacement:softmin", masked=False, flank_samples=16)
 ROBUST = Robust(tolerances=swgjax.Tolerances(w0=0.002, pitch_flex=0.002, pitch_circular=0.001), samples=16, positions=1, p_max=0.05)
 OBJECTIVE = Objective(options=CHEAP, robust=ROBUST)
+SENSITIVITIES = jax.jit(swgjax.cycle_sensitivities, static_argnums=(1, 2, 3, 4))
 
 
 def test_config_reads_the_robust_table_in_file_units():
@@ -85,7 +86,7 @@ def test_smoothed_quantile_solves_its_equation_and_has_the_implicit_gradient():
 def test_sample_teeth_without_errors_are_the_nominal_clearances():
     tooth_terms, global_terms = ROBUST.tolerances.terms()
     cycle = ROBUST.cycle(SEED)
-    sens = swgjax.cycle_sensitivities(SEED, cycle, CHEAP, tooth_terms, global_terms)
+    sens = SENSITIVITIES(SEED, cycle, CHEAP, tooth_terms, global_terms)
     zero = jax.tree_util.tree_map(lambda x: jnp.zeros_like(x[0]), crn_errors(SEED, ROBUST))
     t = sample_teeth(sens, zero, cycle, tooth_terms)
     nominal = teeth(SEED, swgjax.tooth_angles(SEED), CHEAP)
@@ -98,7 +99,7 @@ def test_sample_teeth_are_first_order_in_the_errors():
     # is second order (it falls by ~4 when the errors halve)
     tooth_terms, global_terms = ROBUST.tolerances.terms()
     cycle = ROBUST.cycle(SEED)
-    sens = swgjax.cycle_sensitivities(SEED, cycle, CHEAP, tooth_terms, global_terms)
+    sens = SENSITIVITIES(SEED, cycle, CHEAP, tooth_terms, global_terms)
     gear = jax.tree_util.tree_map(lambda x: x[3], crn_errors(SEED, ROBUST))
     k = np.arange(SEED.z_flex // 4 + 1)
     errors = []
@@ -107,22 +108,25 @@ def test_sample_teeth_are_first_order_in_the_errors():
         lin = sample_teeth(sens, e, cycle, tooth_terms)
         d = dataclasses.replace(SEED, deformation=SEED.deformation + float(e.glob[0]))
         phi = 2 * np.pi * k / SEED.z_flex
-        b = jax.vmap(lambda p, r, s: swgjax.tooth_backlash(d, p, CHEAP, r, s))(phi, e.root[k], e.space[k])
+        b = jax.jit(jax.vmap(lambda p, r, s: swgjax.tooth_backlash(d, p, CHEAP, r, s)))(phi, e.root[k], e.space[k])
         errors.append(np.max(np.abs(np.asarray(lin.j_plus) - np.asarray(b.j_plus) * 1e3)))
     assert errors[0] < 0.02, errors  # µm, at 2 µm errors
     assert 2.5 < errors[0] / errors[1] < 6.0, errors
 
 
 def test_robust_terms_gradient_matches_central_differences():
-    def f(w):
-        return objective_terms(dataclasses.replace(SEED, deformation=w), OBJECTIVE)
-
     keys = ("uniformity", "contact", "chance")
+
+    def f(w):
+        terms = objective_terms(swgjax.Design.unchecked(SEED, deformation=w), OBJECTIVE)
+        return jnp.stack([terms[k] for k in keys])
+
     w0 = 1.05
-    grad = jax.jit(jax.jacrev(lambda w: jnp.stack([f(w)[k] for k in keys])))(w0)
-    fwd = jax.jit(jax.jacfwd(lambda w: jnp.stack([f(w)[k] for k in keys])))(w0)
+    grad = jax.jit(jax.jacrev(f))(w0)
+    fwd = jax.jit(jax.jacfwd(f))(w0)
     h = 1e-5
-    fd = (np.stack([f(w0 + h)[k] for k in keys]) - np.stack([f(w0 - h)[k] for k in keys])) / (2 * h)
+    value = jax.jit(f)
+    fd = (np.asarray(value(w0 + h)) - np.asarray(value(w0 - h))) / (2 * h)
     np.testing.assert_allclose(grad, fd, rtol=1e-4, atol=1e-6)
     np.testing.assert_allclose(fwd, grad, rtol=1e-9, atol=1e-12)
     assert np.all(np.isfinite(grad))
