@@ -4,11 +4,12 @@ Run:  python benchmarks/bench_tolerance.py                    (≈ 3 min on 2 co
       python benchmarks/bench_tolerance.py --samples 500 --method displacement:tip   (≈ 1 min)
       python benchmarks/bench_tolerance.py --only 1dev,2proc --json tolerance.json
 
-Throughput is (samples × WG angles × teeth) / s: every sample evaluates every FS tooth at
-each of its wave-generator angles. The angles per sample are read from the result (its
-per-sample clearances ``j_plus`` hold angles × teeth values), or given by ``--wg-angles``;
-``--study-option KEY=VALUE`` (VALUE as JSON) passes further keywords to the study, so the
-script follows the study when it gains options (e.g. more WG angles per sample).
+Throughput is (samples × WG angles × teeth) / s: every sample judges every FS tooth at
+every wave-generator angle of the full mesh cycle (z_f/G revolutions of z_b·N angles,
+N = ``positions``; 70 × 568 = 39,760 angles for the seed at N = 4), read from the result's
+``cycle``, or given by ``--wg-angles``; ``--study-option KEY=VALUE`` (VALUE as JSON) passes
+further keywords to the study (e.g. ``--study-option positions=8`` or
+``--study-option linearize='"all"'``).
 
 Each configuration runs in fresh processes (XLA_FLAGS and the distributed runtime must be
 set before JAX starts): "1dev" one process with one CPU device, "2dev" one process with
@@ -64,8 +65,7 @@ def child(args) -> None:
         wall, used = time.perf_counter() - t, time.process_time() - c
         steady, cpu = (wall, used) if wall < steady else (steady, cpu)
     teeth = design.z_flex
-    per_sample = r.j_plus[0].size  # (WG angles × teeth) clearances of one sample, whatever the layout
-    angles = args.wg_angles or per_sample // teeth
+    angles = args.wg_angles or r.cycle.revolutions * r.cycle.angles_per_revolution  # the full mesh cycle
     out = dict(
         process=jax.process_index(),
         processes=jax.process_count(),
