@@ -19,9 +19,9 @@ job's: the processes wait for each other at every chunk). In each process the fi
 fastest of those R calls (``--repeats R``, default 3), compile = first − steady. Each
 configuration runs twice with one persistent compilation cache directory: "cold" (empty) and
 "warm" (filled by the cold run; in a multi-process CPU run only process 0 reads it, see
-docs/sweep.md). CPU time is that of the fastest steady call, summed over the processes (on a
-loaded machine wall > CPU / threads). Startup is launch → ready to call the study (Python,
-import, join).
+docs/sweep.md). CPU time is that of the fastest steady call, summed over the processes; "per
+CPU-s" is the throughput per CPU second, the figure a loaded machine distorts least. Startup
+is launch → ready to call the study (Python, import, join).
 """
 
 from __future__ import annotations
@@ -146,8 +146,8 @@ def main() -> None:
         sys.exit(f"--only {args.only!r}: unknown {unknown}: allowed are {', '.join(CONFIGS)}")
     print(f"# swgjax.tolerance_study benchmark ({os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at start)")
     print(f"\n{args.samples} samples per call, method {args.method}, seed design, sigma w0 = 2 um, pitch_flex = 2 um\n")
-    print("| configuration | cache | startup [s] | first call [s] | compile [s] | steady [s] | samples/s | (sample, WG angle, tooth)/s | speed-up | steady CPU [s] | load |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| configuration | cache | startup [s] | first call [s] | compile [s] | steady [s] | samples/s | (sample, WG angle, tooth)/s | speed-up | steady CPU [s] | per CPU-s | load |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows, reference = [], None
     for name in names:
         cache = tempfile.mkdtemp(prefix=f"swgjax-bench-tolerance-{name}-")  # empty: the cold run fills it
@@ -159,7 +159,8 @@ def main() -> None:
             label = f"{name}: {r['processes']} process{'es' if r['processes'] > 1 else ''} × {per} device{'s' if per > 1 else ''}"
             print(
                 f"| {label} | {kind} | {r['startup']:.1f} | {r['first']:.2f} | {max(r['first'] - r['steady'], 0.0):.2f} | {r['steady']:.2f} | "
-                f"{r['samples'] / r['steady']:,.0f} | {rate:,.0f} | {rate / reference:.2f}x | {r['cpu']:.2f} | {os.getloadavg()[0]:.1f} |",
+                f"{r['samples'] / r['steady']:,.0f} | {rate:,.0f} | {rate / reference:.2f}x | {r['cpu']:.2f} | {rate * r['steady'] / r['cpu']:,.0f} | "
+                f"{os.getloadavg()[0]:.1f} |",
                 flush=True,
             )
             rows.append(dict(r, config=name, cache=kind, rate=rate, load=os.getloadavg()[0]))
