@@ -279,7 +279,7 @@ def test_runout_and_roller_errors_to_first_order_against_the_brute_force(name):
         linear = np.asarray(swgjax.revolution_clearances(sens, e, cycle, AS_BUILT_TOOTH, cycle.meetings(cycle.revolutions)))
         both = np.isfinite(brute) & np.isfinite(linear)
         assert both.mean() > 0.3
-        gaps.append((abs(float(worst.value) - np.min(brute)), np.median(np.abs(brute - linear)[both])))
+        gaps.append((abs(float(worst.value) - np.min(brute)), np.median(np.abs(brute[both] - linear[both]))))
     assert gaps[0][0] < 2e-5  # mm at 2 µm pitch/runout and 3 arcmin rollers
     assert 2.5 < gaps[0][1] / gaps[1][1] < 6.0, gaps  # pointwise: second order
 
