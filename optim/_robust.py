@@ -111,13 +111,7 @@ def crn_errors(design, robust: Robust) -> swgjax.AsBuiltErrors:
     g = swgjax.geometry(design)
     S, z_f, z_b = robust.samples, design.z_flex, design.z_circular
     keys = jax.random.split(jax.random.key(robust.seed), 4)
-    m, tan_a = design.module, jnp.tan(design.pressure_angle)
-    scale = {
-        "deformation": t.w0 / m,
-        "shift_flex": t.thickness_flex / (2 * m * tan_a),
-        "shift_circular": t.space_circular / (2 * m * tan_a),
-        "roller_angle": t.roller_angle,
-    } | {name: t.rollers for name in swgjax.GLOBAL_TERMS[4:]}
+    scale = swgjax.global_in_design_units(design, dataclasses.asdict(t), jnp)
     glob = jax.random.normal(keys[3], (S, len(global_terms)))
     glob = glob * jnp.stack([jnp.asarray(scale[n], float) for n in global_terms]) if global_terms else glob
     return swgjax.AsBuiltErrors(

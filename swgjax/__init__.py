@@ -121,6 +121,7 @@ _LAZY = {
     "tolerance_study": "swgjax._sweep",
     "Interval": "swgjax._sweep._statistics",
     "draw_tolerance_deviations": "swgjax._sweep._tolerance",
+    "global_in_design_units": "swgjax._sweep._tolerance",
     "deviation_subset": "swgjax._sweep._tolerance",
     "clopper_pearson": "swgjax._sweep._statistics",
     "wilson": "swgjax._sweep._statistics",

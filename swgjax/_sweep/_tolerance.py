@@ -175,21 +175,29 @@ def draw_tolerance_deviations(design: Design, tolerances: Tolerances, n: int, se
     }
 
 
+def global_in_design_units(design, values: dict, xp=np) -> dict:
+    """The global deviations (or their σ) ``values`` under the :class:`Tolerances` names
+    (w0, thickness_flex, space_circular mm; roller_angle, rollers rad) in the units of the
+    global error terms (swgjax.GLOBAL_TERMS): Δw0* = Δw0/m, Δx = Δs/(2 m tan α), rad.
+    ``design`` may be traced (``xp=jnp``)."""
+    m, tan_a = design.module, xp.tan(design.pressure_angle)
+    return {
+        "deformation": values["w0"] / m,
+        "shift_flex": values["thickness_flex"] / (2 * m * tan_a),
+        "shift_circular": values["space_circular"] / (2 * m * tan_a),
+        "roller_angle": values["roller_angle"],
+    } | {t: values["rollers"] for t in ROLLER_TERMS}
+
+
 def deviated_fields(design: Design, dev: dict) -> dict:
     """``{design field: (n,)}`` of the deviated designs (w0, thickness/space as shifts, β)."""
-    m, tan_a = float(design.module), math.tan(float(design.pressure_angle))
-    return {
-        "deformation": design.deformation + dev["w0"] / m,
-        "shift_flex": design.shift_flex + dev["thickness_flex"] / (2 * m * tan_a),
-        "shift_circular": design.shift_circular + dev["space_circular"] / (2 * m * tan_a),
-        "roller_angle": design.roller_angle + dev["roller_angle"],
-    }
+    delta = global_in_design_units(design, dev)
+    return {f: getattr(design, f) + delta[f] for f in ("deformation", "shift_flex", "shift_circular", "roller_angle")}
 
 
 def global_deviations(design: Design, dev: dict, global_terms: tuple[str, ...]) -> np.ndarray:
     """(n, R) the global deviations of ``global_terms`` in design units."""
-    fields = deviated_fields(design, dev)
-    columns = {f: fields[f] - getattr(design, f) for f in fields} | {t: dev["rollers"][:, i] for i, t in enumerate(ROLLER_TERMS)}
+    columns = global_in_design_units(design, dev) | {t: dev["rollers"][:, i] for i, t in enumerate(ROLLER_TERMS)}
     n = len(dev["w0"])
     return np.stack([columns[t] for t in global_terms], -1) if global_terms else np.zeros((n, 0))
 
