@@ -16,9 +16,9 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/swgjax compare
 
-## test: set up and run the whole test suite (2 workers, one test file per worker at a time)
+## test: set up and run the whole test suite (2 workers, one test file per worker at a time; the ten slowest tests reported)
 test: $(STAMP)
-	$(BIN)/python -m pytest -n 2 --dist loadfile
+	$(BIN)/python -m pytest -n 2 --dist loadfile --durations=10
 
 ## bench: run the benchmarks (not part of the tests)
 bench: $(STAMP)

@@ -5,7 +5,9 @@ coarse mesh only). The seed design, the FE backlash ``fem.backlash`` with the de
 support (rollers), a scalar of all per-tooth clearances (the sum of squares of the
 engaged ``j₊``), and its gradient with respect to every real design field (9):
 
-- forward: the value alone (Newton, post-processing);
+- concrete: ``fem.backlash`` of a concrete design (Newton driven from Python, no
+  callbacks), the scalar taken outside;
+- forward: the value alone under ``jax.jit`` (the traced Newton program, post-processing);
 - forward + adjoint: ``jax.value_and_grad`` (Newton, one transposed solve, the VJP of the
   residual and of the post-processing);
 - finite differences: 2 × 9 forward evaluations (central differences).
@@ -67,12 +69,16 @@ def main(argv=None):
     seed = swgjax.seed_design()
     designs = [dataclasses.replace(seed, addendum=seed.addendum + 1e-4 * i) for i in range(args.repeats + 1)]
     cases = [("coarse", False)] if args.quick else [("default", True), ("default", False), ("fine", True)]
-    print("| mesh | model | unknowns | forward s (first) | forward + adjoint s (first) | (fwd + adjoint) / fwd | FD gradient s | FD / (fwd + adjoint) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print(
+        "| mesh | model | unknowns | concrete s (first) | forward s (first) | forward + adjoint s (first) | "
+        "(fwd + adjoint) / fwd | FD gradient s | FD / (fwd + adjoint) |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
     for level, nonlinear in cases:
         options = fem.Options(resolution=level, nonlinear=nonlinear, masked=False)
         f = jax.jit(scalar(options))
         vg = jax.jit(jax.value_and_grad(scalar(options)))
+        c_first, c_steady = timed(scalar(options), designs)
         f_first, f_steady = timed(f, designs)
         g_first, g_steady = timed(vg, designs)
         t = time.perf_counter()
@@ -81,7 +87,8 @@ def main(argv=None):
         n = fem.topology(seed.z_flex, seed.z_circular, seed.wave_generator, options.mesh_resolution, "rollers")[1].n
         model = "nonlinear" if nonlinear else "linear"
         print(
-            f"| {level} | {model} | {n} | {f_steady:.2f} ({f_first:.1f}) | {g_steady:.2f} ({g_first:.1f}) | "
+            f"| {level} | {model} | {n} | {c_steady:.2f} ({c_first:.1f}) | {f_steady:.2f} ({f_first:.1f}) | "
+            f"{g_steady:.2f} ({g_first:.1f}) | "
             f"{g_steady / f_steady:.2f} | {fd:.1f} | {fd / g_steady:.1f} |"
         )
 

@@ -37,6 +37,7 @@ import numpy as np
 
 from ._clearance import polar
 from ._positioning import Field, Root
+from ._small_linalg import solve_unpivoted
 from ._validate import is_concrete
 from ._wave_generator import Displacement, displacement
 
@@ -92,7 +93,7 @@ def roller_solution(design, rollers) -> RollerSolution:
     matrix = jnp.block([[g, e], [e.T, jnp.zeros((2, 2))]])  # symmetric
     d = displacement(design, design.roller_angle).w
     rhs = jnp.concatenate([jnp.broadcast_to(d, (4,)), jnp.zeros(2)])
-    x = jnp.linalg.solve(matrix, rhs)
+    x = solve_unpivoted(matrix, rhs)  # g is SPD: see solve_unpivoted (no LAPACK)
     return RollerSolution(theta, x[:4], x[4:])
 
 

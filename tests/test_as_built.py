@@ -287,7 +287,9 @@ def test_vmap_over_samples_equals_one_by_one():
     options = swgjax.Options("arclength:tip")
     batch = jax.jit(jax.vmap(lambda r, c: swgjax.tooth_backlash(DESIGN, 1.1, options, rollers=r, centre=c).j_plus))(rollers, centre)
     single = [float(_compiled("arclength:tip")(1.1, r, c, 0.0, 0.0).j_plus) for r, c in zip(rollers, centre)]
-    np.testing.assert_allclose(batch, single, rtol=0, atol=1e-15)
+    # Round-off only: the clearance is a difference of positions on r ≈ 14 mm, whose ulp is
+    # 1.8e-15 mm, and the batched and single programs fuse the roller solve differently.
+    np.testing.assert_allclose(batch, single, rtol=0, atol=1e-14)
 
 
 # ---------------------------------------------------------------------------------------

@@ -26,6 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from .._small_linalg import det2
 from ._element import jacobian
 from ._mesh import node_coordinates
 from ._solve import PERMUTATION, ConvergenceError, Newton, _not_converged, host_newton, newton, steps_of
@@ -80,7 +81,7 @@ def _solution_map(system, material, nonlinear: bool, steps: int, tol: float, max
 
     def primal(design):
         X = node_coordinates(design, system.recipe)
-        jax.debug.callback(check_mesh, jnp.min(jax.vmap(lambda Xe: jnp.linalg.det(jacobian(Xe)))(X[system.elements])))
+        jax.debug.callback(check_mesh, jnp.min(det2(jax.vmap(jacobian)(X[system.elements]))))
         out = newton(design, system, material, nonlinear, steps, tol, max_iterations)
         jax.debug.callback(check, out.converged, out.residual, out.scale)
         done = jnp.isfinite(out.residual)

@@ -26,6 +26,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._small_linalg import det2, inv2
+
 CORNERS = np.array([(-1, -1), (1, -1), (1, 1), (-1, 1), (0, -1), (1, 0), (0, 1), (-1, 0)], float)
 """Reference coordinates (ξ, η) of the 8 local nodes."""
 
@@ -84,7 +86,7 @@ def gradients(X, dn_ref=None):
     """(∂N_a/∂X (P, 8, 2), det J (P,)) at the points of ``dn_ref`` (default: Gauss points)."""
     dn_ref = tables()[1] if dn_ref is None else dn_ref
     J = jacobian(X, dn_ref)
-    return jnp.einsum("gaj,gji->gai", dn_ref, jnp.linalg.inv(J)), jnp.linalg.det(J)
+    return jnp.einsum("gaj,gji->gai", dn_ref, inv2(J)), det2(J)
 
 
 def plane_stress(strain, E, nu):
@@ -121,7 +123,7 @@ def cauchy_stress(X, u, E, nu, nonlinear: bool, dn_ref=None):
         return plane_stress(0.5 * (H + jnp.swapaxes(H, -1, -2)), E, nu)
     F = jnp.eye(2) + H
     S = plane_stress(green_lagrange(H), E, nu)
-    return F @ S @ jnp.swapaxes(F, -1, -2) / jnp.linalg.det(F)[:, None, None]
+    return F @ S @ jnp.swapaxes(F, -1, -2) / det2(F)[:, None, None]
 
 
 def von_mises(sigma):
@@ -149,7 +151,7 @@ batched_force_and_tangent = jax.jit(
 compiled_von_mises = jax.jit(von_mises)
 """``von_mises`` of stress arrays, compiled once per shape."""
 
-batched_jacobian_det = jax.jit(jax.vmap(lambda X: jnp.linalg.det(jacobian(X))))
+batched_jacobian_det = jax.jit(jax.vmap(lambda X: det2(jacobian(X))))
 """det(dx/dξ) at the 9 Gauss points of every element, (E, 9)."""
 
 batched_cauchy = jax.jit(jax.vmap(cauchy_stress, in_axes=(0, 0, None, None, None, None)), static_argnums=4)

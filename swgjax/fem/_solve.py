@@ -178,9 +178,8 @@ def host_newton(system, design, material, nonlinear: bool, steps: int, tol: floa
 
     The same iteration as :func:`newton` (see there), with the residual and element
     tangents by the compiled :func:`state` and the sparse solves by SuperLU between the
-    calls. This is the path for concrete designs: no callbacks, so nothing can stall the
-    CPU runtime (a host callback inside a compiled loop stalled it on the fine mesh
-    under load: JAX moves the callback's operands onto the device inside the callback).
+    calls. This is the path for concrete designs: no callbacks, and one compiled call per
+    iteration instead of one program for the whole solve.
     """
     name = "nonlinear" if nonlinear else "linear"
     _report(progress, f"{name}: {len(system.elements)} elements, {system.n} unknowns, {system.support} support")
@@ -235,9 +234,9 @@ def _host_step(system, material, F, ke, mask, g, theta):
 def newton(design, system, material, nonlinear: bool, steps: int, tol: float, max_iterations: int) -> Newton:
     """Newton on F(z) = 0 for the :class:`System` ``system``, as a JAX program.
 
-    The residual and element tangents are computed in JAX; each step's sparse assembly and
-    SuperLU solve run on the host through a callback that uses no JAX (JAX inside a
-    callback can deadlock the CPU runtime). The nonlinear model takes ``steps`` load
+    The residual and element tangents are computed in JAX (without LAPACK:
+    :mod:`swgjax._small_linalg`); each step's sparse assembly and SuperLU solve run on the
+    host through a callback that converts its operands to numpy and uses scipy only. The nonlinear model takes ``steps`` load
     steps, each a tangent predictor and then iterations until ‖F_free‖/F_scale ≤ ``tol``
     (at most ``max_iterations``); the linear one its exact step and one step of iterative
     refinement (the free ring between rollers is ill-conditioned: the refinement takes
