@@ -61,6 +61,10 @@ from ._io import save_design as save_design
 from ._io import to_file_units as to_file_units
 from ._mesh_cycle import MeshCycle as MeshCycle
 from ._modification import MIN_COEFFICIENTS as MIN_COEFFICIENTS
+from ._output_backlash import ARCMIN as ARCMIN
+from ._output_backlash import OutputBacklash as OutputBacklash
+from ._output_backlash import cycle_grid as cycle_grid
+from ._output_backlash import output_backlash as output_backlash
 from ._options import METRICS as METRICS
 from ._options import POSITIONINGS as POSITIONINGS
 from ._options import PRESETS as PRESETS

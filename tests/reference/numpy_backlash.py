@@ -486,3 +486,31 @@ def reference_backlash_design(params, method, n_samples=4001, tau=1e-4):
     out = backlash(params, phis, method, n_samples=n_samples, tau=tau)
     out["phi"] = phis
     return out
+
+
+def closing_angle(params, phi, s, method, n_samples=801, tau=1e-4, step=2e-4, psi_max=0.02):
+    """The output turn ψ ≥ 0 (rad) at which flank s of the tooth at material angle phi
+    closes: the tooth moved to phi + s ψ, its CS space kept at phi z_f/z_b (the no-load
+    output backlash). 0 if it interferes at ψ = 0, inf if it is not engaged where it
+    closes (or does not close below psi_max). Bracketed by steps of ``step``, then brentq."""
+    positioning, metric = parse_method(method)
+    geo = geometry(params)
+
+    def g(psi):
+        rho, phi1, mu = _root_position_scalar(params, phi + s * psi, positioning, geo)
+        return _flank_metric(metric, s, float(phi), rho, phi1, mu, params, geo, n_samples, tau)
+
+    j0, engaged0 = g(0.0)
+    if engaged0 and j0 <= 0:
+        return 0.0
+    lo = 0.0
+    while lo < psi_max:
+        hi = lo + step
+        j_hi, engaged_hi = g(hi)
+        if engaged_hi and j_hi <= 0:
+            j_lo, engaged_lo = g(lo)
+            if not engaged_lo:  # engaged inside the step: the flank enters already closed
+                return math.inf
+            return optimize.brentq(lambda p: g(p)[0], lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+        lo = hi
+    return math.inf
