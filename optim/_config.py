@@ -84,10 +84,7 @@ class Config(NamedTuple):
 
 
 def _fields(cls, values: dict, table: str, hidden=()) -> dict:
-    allowed = [f.name for f in dataclasses.fields(cls) if f.name not in hidden]
-    unknown = sorted(set(values) - set(allowed))
-    if unknown:
-        raise ValueError(f"[{table}]: unknown key(s) {', '.join(unknown)}: allowed are {', '.join(allowed)}")
+    swgjax.check_keys(values, [f.name for f in dataclasses.fields(cls) if f.name not in hidden], f"[{table}]")
     return values
 
 
@@ -148,10 +145,7 @@ def _variables(table: dict) -> tuple[dict, dict]:
     bounds, starts = {}, {}
     for key, value in table.items():
         if key in swgjax.MODIFICATION_FIELDS and isinstance(value, dict):
-            allowed = (*COEFFICIENT_KEYS, "start")
-            unknown = sorted(set(value) - set(allowed))
-            if unknown:
-                raise ValueError(f"[variables] {key}: unknown key(s) {', '.join(unknown)}: allowed are {', '.join(allowed)}")
+            swgjax.check_keys(value, (*COEFFICIENT_KEYS, "start"), f"[variables] {key}")
             start = value.get("start", "zero")
             options = STARTS if key == "circular_modification" else STARTS[:1]
             if start not in options:

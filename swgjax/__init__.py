@@ -95,6 +95,7 @@ from ._units import CONTACT_TOL as CONTACT_TOL
 from ._units import DEG as DEG
 from ._units import UM as UM
 from ._units import integer as check_integer
+from ._units import known_keys as check_keys
 from ._units import number as check_number
 from ._validate import valid_mask as valid_mask
 from ._validate import violations as violations

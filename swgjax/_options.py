@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from ._units import integer, number
+from ._units import integer, known_keys, number
 
 POSITIONINGS = ("linear", "ivanov", "displacement", "arclength")
 """Tooth-root positionings (formulation §4)."""
@@ -95,8 +95,5 @@ class Options:
     @classmethod
     def from_dict(cls, values: dict, where: str = "options") -> Options:
         """Options from a config table (unknown keys are an error naming ``where``)."""
-        allowed = [f.name for f in dataclasses.fields(cls)]
-        unknown = sorted(set(values) - set(allowed))
-        if unknown:
-            raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}: allowed are {', '.join(allowed)}")
+        known_keys(values, [f.name for f in dataclasses.fields(cls)], where)
         return cls(**values)

@@ -21,6 +21,14 @@ CONTACT_TOL = 1e-9
 undeformed-like mesh touches at the pitch point)."""
 
 
+def known_keys(table, allowed, where: str) -> None:
+    """A ``ValueError`` naming ``where`` and every allowed key if ``table`` (a config
+    table) has a key outside ``allowed``."""
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}: allowed are {', '.join(allowed)}")
+
+
 def integer(name: str, value, minimum: int = 1) -> int:
     """``value`` as an int, or a ``ValueError`` naming ``name`` unless it is an integer ≥ minimum."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:

@@ -84,7 +84,7 @@ from .._distributed import joined, runtime_stdout
 from .._io import design_from_dict, design_to_dict, field_of_key, from_file_units, key_of_field, load_design, read_toml, to_file_units
 from .._options import Options
 from .._rim import DEFAULT_STRAIN_LIMIT, check_rim_strain
-from .._units import UM, integer, number
+from .._units import UM, integer, known_keys, number
 from ._metrics import FIELDS
 from ._sampling import SAMPLERS
 
@@ -258,9 +258,7 @@ def _read_config(path, tables: dict) -> dict:
         moved = [k for k in cfg[table] if table == "sweep" and k in BACKLASH_KEYS + ("masked",)]
         if moved:
             raise ValueError(f"{path}: [sweep] {', '.join(moved)}: the backlash settings moved to a [backlash] table: write them there")
-        extra = set(cfg[table]) - set(keys)
-        if extra:
-            raise ValueError(f"{path}: unknown key(s) {sorted(extra)} in [{table}]: allowed are {', '.join(keys)}")
+        known_keys(cfg[table], keys, f"{path}: [{table}]")
     return cfg
 
 

@@ -38,7 +38,7 @@ from .._geometry import geometry
 from .._mesh_cycle import MeshCycle
 from .._options import Options
 from .._rollers import ROLLER_LIMIT, RUNOUT_LIMIT
-from .._units import CONTACT_TOL, integer, number
+from .._units import CONTACT_TOL, integer, known_keys, number
 from .._validate import validate_design
 from ._batch import all_leaves, invalid_designs, static_fields
 from ._batch_map import batch_map
@@ -70,9 +70,7 @@ class Tolerances:
         """Tolerances from a config table in file units: the field names, the angles as
         ``roller_angle_deg`` and ``rollers_deg`` in degrees; errors name ``where``."""
         keys = {f.name + ("_deg" if f.name in _ANGLES else ""): f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(table) - set(keys))
-        if unknown:
-            raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}: allowed are {', '.join(keys)}")
+        known_keys(table, keys, where)
         sigmas = {}
         for key, value in table.items():
             number(f"{where} {key}", value, low=0.0, unit="deg" if key.endswith("_deg") else "mm")
