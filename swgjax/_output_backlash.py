@@ -6,8 +6,9 @@ CS space it meets stays at φ_b(φ) = φ z_f/z_b. For the side s = ±1 (+: the f
 increasing φ, closed by a positive turn), the flank of the tooth at φ closes at the
 smallest ψ ≥ 0 with j_s(φ + s ψ; space at φ_b(φ)) = 0; ψ_s is the smallest of these over
 every engaged flank of the grid, and B = ψ₊ + ψ₋ is the backlash a buyer measures at the
-output (reported in arcmin). A flank that already interferes closes at ψ = 0 and is
-reported as interference, never as zero backlash. The tooth that closes first is the
+output (reported in arcmin). A flank already in contact (|j_s| ≤ 1e-9 mm, the project's
+contact tolerance) closes at ψ = 0; one that interferes (j_s < −1e-9 mm) also closes at
+ψ = 0 and is reported as interference, never as zero backlash. The tooth that closes first is the
 first contact; the teeth at the same WG position that close within a further 5 µm of
 tooth travel at the pitch circle (ψ ≤ ψ_s + 0.005 mm / r₁) are the sharing teeth.
 """
@@ -26,7 +27,7 @@ import numpy as np
 from ._backlash import tooth_backlash
 from ._geometry import geometry
 from ._options import Options
-from ._units import integer
+from ._units import CONTACT_TOL, integer
 from ._validate import is_concrete, validate_design
 
 SHARING_TRAVEL = 0.005
@@ -40,7 +41,7 @@ class OutputBacklash(NamedTuple):
 
     Per grid point (shape (P,)): ``phi`` (material angles, rad) and ``closing_plus``,
     ``closing_minus`` (the output turn ψ at which that flank closes; 0 where it
-    interferes already; +inf where it is not engaged when it would close). Per side:
+    touches or interferes already; +inf where it is not engaged when it would close). Per side:
     ``psi_plus``, ``psi_minus`` (ψ_s), ``interference_plus``, ``interference_minus``,
     ``first_plus``, ``first_minus`` (grid index of the first contact), ``sharing_plus``,
     ``sharing_minus`` (flanks at the first contact's WG position closing within
@@ -117,10 +118,11 @@ def _output_backlash(design, phi, options: Options, positions: int, iterations: 
 
         psi = jax.lax.fori_loop(0, iterations, step, jnp.maximum(j0, 0.0) / r1)
         j_end, engaged_end = clearance(p, side, psi)
-        interferes = engaged0 & (j0 <= 0)
-        closes = interferes | (engaged_end & (psi >= 0))
-        psi = jnp.where(interferes, 0.0, psi)
-        return jnp.where(closes, psi, jnp.inf), interferes, jnp.where(closes & ~interferes, jnp.abs(j_end), 0.0)
+        interferes = engaged0 & (j0 < -CONTACT_TOL)
+        closed = engaged0 & (j0 <= CONTACT_TOL)  # in contact already (or interfering): ψ = 0
+        closes = closed | (engaged_end & (psi >= 0))
+        psi = jnp.where(closed, 0.0, psi)
+        return jnp.where(closes, psi, jnp.inf), interferes, jnp.where(closes & ~closed, jnp.abs(j_end), 0.0)
 
     sides = {}
     for name, side in (("plus", 1.0), ("minus", -1.0)):
