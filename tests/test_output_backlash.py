@@ -96,6 +96,7 @@ def test_more_clearance_more_backlash():
     assert (float(b1.psi_plus) - float(b0.psi_plus)) * ARCMIN == pytest.approx(0.005 / 14.2 * ARCMIN, rel=0.05)
 
 
+@pytest.mark.slow  # three compilations: the value, its gradient and its JVP
 def test_gradient_matches_central_differences_forward_and_reverse():
     import jax
 
