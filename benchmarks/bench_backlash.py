@@ -67,14 +67,14 @@ def batched_design(w0, beta):
 
 
 def jax_functions(options=None):
-    """name -> function of one design (to be vmapped), for ``swgjax.backlash(design, options=options)``."""
+    """name -> function of one design (to be vmapped), for ``swgjax.backlash(design, model=options)``."""
     import jax
     import jax.numpy as jnp
 
     import swgjax
 
     def run(design):
-        return swgjax.backlash(design, options=options or swgjax.Options(METHOD), check=False)
+        return swgjax.backlash(design, model=options or swgjax.Analytic(METHOD), check=False)
 
     def forward(design):
         b = run(design)
@@ -180,7 +180,7 @@ VARIANTS = {
         method="arclength:min", newton_iterations=3, quadrature_nodes=12
     ),
 }
-"""Variants timed by ``--variants`` (keyword arguments of ``swgjax.Options``): where the gradient's cost goes."""
+"""Variants timed by ``--variants`` (keyword arguments of ``swgjax.Analytic``): where the gradient's cost goes."""
 
 WORK = {
     "forward": "j+, j-",
@@ -226,13 +226,13 @@ def main(argv=None) -> None:
     teeth = len(swgjax.tooth_angles(design))
     print(
         f"work: {args.designs} designs (w0* {W0_RANGE[0]}..{W0_RANGE[1]}, β {BETA_RANGE_DEG[0]:.0f}..{BETA_RANGE_DEG[1]:.0f}°"
-        f" grid) × {teeth} teeth; swgjax.backlash defaults ({swgjax.Options(METHOD)}); "
+        f" grid) × {teeth} teeth; swgjax.backlash defaults ({swgjax.Analytic(METHOD)}); "
         f"steady = median of {args.repeats}"
     )
     if args.variants:
         rows = []
         for label, options in VARIANTS.items():
-            fns = jax_functions(swgjax.Options(**options))
+            fns = jax_functions(swgjax.Analytic(**options))
             (fc, fs, _), (gc, gs, _) = (time_jax(fns[k], design, args.repeats) for k in ("forward", "jacfwd"))
             n = args.designs * teeth
             rows.append((label + " forward", f"{args.designs}×{teeth}", f"{fc:.1f}", f"{fs:.4f}", n / fs, "1 (base)"))

@@ -182,7 +182,7 @@ def mu_sources(mesh, nl, design):
     """mu = arctan(w'/rho) differentiates by the material angle; the polar tilt needs dφ_1."""
     r = tooth_results(mesh, design, nl.u)
     rm = float(swgjax.geometry(design).rm)
-    b = swgjax.backlash(design, r.phi, options=swgjax.Options("displacement"))
+    b = swgjax.backlash(design, r.phi, model=swgjax.Analytic("displacement"))
 
     def phi1(p):
         d = swgjax.displacement(design, p)

@@ -1,11 +1,11 @@
 """Cost of the FE gradient: forward solve vs forward + adjoint vs finite differences.
 
 Run: ``python benchmarks/bench_fem_gradient.py`` (``--quick``: linear model and the
-coarse mesh only). The seed design, the FE backlash ``fem.backlash`` with the default
+coarse mesh only). The seed design, the FE backlash ``swgjax.backlash`` with ``swgjax.FE`` with the default
 support (rollers), a scalar of all per-tooth clearances (the sum of squares of the
 engaged ``j₊``), and its gradient with respect to every real design field (9):
 
-- concrete: ``fem.backlash`` of a concrete design (Newton driven from Python, no
+- concrete: ``swgjax.backlash`` with ``swgjax.FE`` of a concrete design (Newton driven from Python, no
   callbacks), the scalar taken outside;
 - forward: the value alone under ``jax.jit`` (the traced Newton program, post-processing);
 - forward + adjoint: ``jax.value_and_grad`` (Newton, one transposed solve, the VJP of the
@@ -35,7 +35,7 @@ from swgjax import fem  # noqa: E402
 
 def scalar(options):
     def f(design):
-        b = fem.backlash(design, options)
+        b = swgjax.backlash(design, model=options)
         return jnp.sum(jnp.where(b.engaged_plus, b.j_plus, 0.0) ** 2)
 
     return f
@@ -75,7 +75,7 @@ def main(argv=None):
     )
     print("|---|---|---|---|---|---|---|---|---|")
     for level, nonlinear in cases:
-        options = fem.Options(resolution=level, nonlinear=nonlinear, masked=False)
+        options = swgjax.FE(resolution=level, nonlinear=nonlinear, masked=False)
         f = jax.jit(scalar(options))
         vg = jax.jit(jax.value_and_grad(scalar(options)))
         c_first, c_steady = timed(scalar(options), designs)

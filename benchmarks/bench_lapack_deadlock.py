@@ -44,9 +44,9 @@ FE = textwrap.dedent(
     """
     import jax, jax.numpy as jnp, swgjax
     from swgjax import fem
-    opts = fem.Options(resolution="fine", nonlinear=True, masked=False)
+    opts = swgjax.FE(resolution="fine", nonlinear=True, masked=False)
     def f(d):
-        b = fem.backlash(d, opts)
+        b = swgjax.backlash(d, model=opts)
         return jnp.sum(jnp.where(b.engaged_plus, b.j_plus, 0.0) ** 2)
     print(float(jax.jit(f)(swgjax.seed_design())))
     """

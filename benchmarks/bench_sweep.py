@@ -42,8 +42,8 @@ def run_pair(n, chunk, method="arclength", devices=None):
     import swgjax
 
     v = designs(n)
-    first, _ = timed(lambda: swgjax.sweep(v, chunk_size=chunk, devices=devices, options=swgjax.Options(method)))
-    steady, r = timed(lambda: swgjax.sweep(designs(n, seed=1), chunk_size=chunk, devices=devices, options=swgjax.Options(method)))
+    first, _ = timed(lambda: swgjax.sweep(v, chunk_size=chunk, devices=devices, model=swgjax.Analytic(method)))
+    steady, r = timed(lambda: swgjax.sweep(designs(n, seed=1), chunk_size=chunk, devices=devices, model=swgjax.Analytic(method)))
     return first, steady, r
 
 
@@ -66,11 +66,11 @@ def child(args) -> None:
     n, chunk = args.n, args.chunk
     v = designs(n)
     t0, c0 = time.perf_counter(), time.process_time()
-    r = swgjax.sweep(v, chunk_size=chunk, options=swgjax.Options("arclength"))
+    r = swgjax.sweep(v, chunk_size=chunk, model=swgjax.Analytic("arclength"))
     total, cpu = time.perf_counter() - t0, time.process_time() - c0
     out = dict(devices=jax.device_count(), n=n, chunk=chunk, total=total, cpu=cpu, valid=int(r.valid.sum()))
     if args.steady:
-        steady, _ = timed(lambda: swgjax.sweep(designs(n, seed=1), chunk_size=chunk, options=swgjax.Options("arclength")))
+        steady, _ = timed(lambda: swgjax.sweep(designs(n, seed=1), chunk_size=chunk, model=swgjax.Analytic("arclength")))
         out["steady"] = steady
     out["peak_rss_gb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
     print(json.dumps(out))

@@ -53,7 +53,7 @@ def child(args) -> None:
 
     design = swgjax.seed_design()
     tol = swgjax.Tolerances(w0=0.002, pitch_flex=0.002)
-    kw = dict(options=swgjax.Options(args.method), **dict(_option(o) for o in args.study_option))
+    kw = dict(model=swgjax.Analytic(args.method), **dict(_option(o) for o in args.study_option))
     startup = time.time() - ready_from
     t = time.perf_counter()
     swgjax.tolerance_study(design, tol, args.samples, seed=0, **kw)

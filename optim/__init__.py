@@ -12,11 +12,10 @@ is uniform over a fixed working zone of engaged teeth and free of interference
 
 from ._config import STARTS as STARTS
 from ._config import Config as Config
-from ._config import backlash_options as backlash_options
+from ._config import objective_model as objective_model
 from ._config import config_from_dict as config_from_dict
 from ._config import conjugate_start as conjugate_start
 from ._config import load_config as load_config
-from ._driver import FIDELITIES as FIDELITIES
 from ._driver import OPTIMIZERS as OPTIMIZERS
 from ._driver import REASONS as REASONS
 from ._driver import Limits as Limits
@@ -29,6 +28,7 @@ from ._driver import run as run
 from ._driver import step as step
 from ._objective import DEFAULT_CHANCE_WEIGHT as DEFAULT_CHANCE_WEIGHT
 from ._objective import DEFAULT_WEIGHTS as DEFAULT_WEIGHTS
+from ._objective import analytic_counterpart as analytic_counterpart
 from ._objective import design_terms as design_terms
 from ._terms import TERMS as TERMS
 from ._objective import between_angles as between_angles
@@ -45,7 +45,8 @@ from ._robust import sample_teeth as sample_teeth
 from ._robust import smoothed_probability as smoothed_probability
 from ._terms import rim_stress as rim_stress
 from ._terms import teeth_terms as teeth_terms
-from ._optimize import FESettings as FESettings
+from ._optimize import FEStage as FEStage
+from ._optimize import describe as describe
 from ._optimize import Loss as Loss
 from ._optimize import as_data as as_data
 from ._optimize import optimize as optimize
@@ -62,15 +63,10 @@ from ._space import coefficient_bounds as coefficient_bounds
 from ._space import coefficient_patterns as coefficient_patterns
 from ._space import make_space as make_space
 from ._teeth import Teeth as Teeth
-from ._teeth import clearances as clearances
-from ._teeth import fe_options as fe_options
-from ._teeth import fe_teeth as fe_teeth
 from ._teeth import teeth as teeth
-from ._verify import VERIFY_OPTIONS as VERIFY_OPTIONS
+from ._verify import VERIFY_MODEL as VERIFY_MODEL
 from ._verify import Between as Between
 from ._verify import between_teeth as between_teeth
-from ._verify import RobustCheck as RobustCheck
 from ._verify import Verification as Verification
-from ._verify import robust_check as robust_check
 from ._verify import fe_verify as fe_verify
 from ._verify import verify as verify

@@ -11,9 +11,10 @@ Example (every table and key is optional; the values shown are the defaults)::
     # "conjugate" (circular only: the fitted conjugate CS space, see START)
     # circular_modification = { count = 8, bounds = [-0.01, 0.01], start = "zero" }
 
-    [backlash]              # swgjax.Options of the objective's clearances (masked = false)
-    method = "arclength:softmin"
-    flank_samples = 32
+    [model]                 # the objective's clearance model (always unmasked)
+    kind = "analytic"       # or "fem": an analytic stage, then the FE stage of [fe_stage]
+    method = "arclength:softmin"  # and any other key of swgjax.Analytic (kind = "fem": of
+    flank_samples = 32      # swgjax.FE: metric, resolution, load_steps, max_iterations, ...)
     tau = 1e-4
 
     [objective]
@@ -35,7 +36,6 @@ Example (every table and key is optional; the values shown are the defaults)::
     rtol = 1e-12
     starts = 1
     seed = 0
-    fidelity = "analytic"   # or "fem": then the FE stage of the [fem] table
 
     [robust]                # tolerance-aware objective (not by default), see docs/robust.md
     # w0 = 0.002            # sigmas as in swgjax tolerance (mm; roller_angle_deg, rollers_deg in deg)
@@ -43,12 +43,10 @@ Example (every table and key is optional; the values shown are the defaults)::
     # samples = 256         # as-built gears per evaluation (common random numbers)
     # p_max = 0.01          # allowed interference probability over the full mesh cycle
 
-    [fem]                   # the FE stage (fidelity = "fem"), see docs/optim.md
-    resolution = "default"  # mesh of the FE objective: coarse, default, fine
-    final_resolution = "fine"  # mesh of the final FE check of both optima
+    [fe_stage]              # the FE stage (kind = "fem"), see docs/optim.md
     steps = 40              # L-BFGS steps of the FE stage
     rtol = 1e-9
-    max_iterations = 20     # Newton iterations per load step
+    check_resolution = "fine"  # mesh of the final FE check of both optima
 """
 
 from __future__ import annotations
@@ -61,26 +59,30 @@ import numpy as np
 import swgjax
 
 from ._driver import Settings
-from ._objective import Objective
-from ._optimize import FESettings
+from ._objective import Objective, analytic_counterpart
+from ._optimize import FEStage
 from ._robust import Robust
 from ._space import COEFFICIENT_KEYS, DEFAULT_BOUNDS, Space, coefficient_bounds, make_space
 
-_TABLES = ("variables", "backlash", "objective", "optimizer", "fem", "robust")
+_TABLES = ("variables", "model", "objective", "optimizer", "fe_stage", "robust")
 STARTS = ("zero", "conjugate")
 """The starts of a flank modification: ``zero`` (the involute) or ``conjugate`` (the
 conjugate CS space of the base design, fitted by K coefficients; circular only)."""
-_MOVED = ("method", "flank_samples", "tau")  # [objective] keys that moved to [backlash]
+_MOVED = ("method", "flank_samples", "tau")  # [objective] keys that moved to [model]
+_FEM_TABLE = (
+    "[fem] is replaced: the FE model's settings (resolution, max_iterations, ...) go in [model] "
+    'with kind = "fem", the FE stage\'s L-BFGS settings in [fe_stage] (steps, rtol; final_resolution is check_resolution)'
+)
 
 
 class Config(NamedTuple):
-    """A parsed study: the space over a base design, the objective, the optimizer and
-    the FE stage (``optimize(*config)`` runs it)."""
+    """A parsed study: the space over a base design, the objective (with its clearance
+    model), the optimizer and the FE stage (``optimize(*config)`` runs it)."""
 
     space: Space
     objective: Objective
     settings: Settings
-    fem: FESettings = FESettings()
+    fe_stage: FEStage = FEStage()
 
 
 def _fields(cls, values: dict, table: str, hidden=()) -> dict:
@@ -88,18 +90,24 @@ def _fields(cls, values: dict, table: str, hidden=()) -> dict:
     return values
 
 
-def backlash_options(table: dict) -> swgjax.Options:
-    """The objective's :class:`swgjax.Options` from a ``[backlash]`` table: the keys given
-    override the objective's defaults; ``masked`` is always False (the objective needs the
-    continuous extension of the clearances)."""
+def objective_model(table: dict):
+    """The objective's clearance model from a ``[model]`` table (:func:`swgjax.model_from_table`):
+    the keys given override the defaults of its kind (for ``analytic`` the objective's
+    ``arclength:softmin``); ``masked`` is always False (the objective needs the continuous
+    extension of the clearances)."""
+    if not isinstance(table, dict):
+        raise ValueError("[model] must be a table")
     if table.get("masked", False) is not False:
-        raise ValueError(f"[backlash]: masked={table['masked']!r} is invalid: the objective always uses masked = false")
-    defaults = dataclasses.asdict(Objective().options)
-    return swgjax.Options.from_dict({**defaults, **table, "masked": False}, "[backlash]")
+        raise ValueError(f"[model]: masked={table['masked']!r} is invalid: the objective always uses masked = false")
+    defaults = {"method": Objective().model.method} if table.get("kind", "analytic") == "analytic" else {}
+    return swgjax.model_from_table({**defaults, **table, "masked": False}, "[model]")
 
 
 def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Config:
     """A validated :class:`Config` from a dict shaped like the TOML file (see module doc)."""
+    swgjax.renamed_table(values, "backlash", "model")
+    if "fem" in values:
+        raise ValueError(_FEM_TABLE)
     unknown = sorted(set(values) - set(_TABLES))
     if unknown:
         raise ValueError(f"unknown table(s) {', '.join(unknown)}: allowed are {', '.join(_TABLES)}")
@@ -116,17 +124,24 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
         objective["weights"] = tuple(weights.items())
     moved = [k for k in _MOVED if k in objective]
     if moved:
-        raise ValueError(f"[objective]: {', '.join(moved)} moved to the [backlash] table (swgjax.Options): write them there")
-    objective = _fields(Objective, objective, "objective", hidden=("options", "robust"))
+        raise ValueError(f"[objective]: {', '.join(moved)} moved to the [model] table: write them there")
+    objective = _fields(Objective, objective, "objective", hidden=("model", "robust"))
     robust = robust_from_table(values["robust"]) if "robust" in values else None
-    objective = Objective(**objective, options=backlash_options(values.get("backlash", {})), robust=robust)
+    model = objective_model(values.get("model", {}))
+    if robust is not None and swgjax.model_kind(model) != "analytic":
+        raise ValueError('[robust] needs [model] kind = "analytic": the as-built gears act on the analytic model')
+    objective = Objective(**objective, model=model, robust=robust)
     space = make_space(_start(base, starts, objective), variables)
     space.from_box(space.values(space.base))  # every start strictly inside its bounds
-    settings = Settings(**_fields(Settings, dict(values.get("optimizer", {})), "optimizer"))
-    if robust is not None and settings.fidelity != "analytic":
-        raise ValueError(f"[robust] needs [optimizer] fidelity = \"analytic\", not {settings.fidelity!r}: the FE objective holds one WG position")
-    fem = FESettings(**_fields(FESettings, dict(values.get("fem", {})), "fem"))
-    return Config(space, objective, settings, fem)
+    optimizer = dict(values.get("optimizer", {}))
+    if "fidelity" in optimizer:
+        raise ValueError('[optimizer] fidelity is replaced by [model] kind = "analytic" | "fem"')
+    settings = Settings(**_fields(Settings, optimizer, "optimizer"))
+    fe_stage = dict(values.get("fe_stage", {}))
+    if "final_resolution" in fe_stage:
+        raise ValueError("[fe_stage] final_resolution is renamed check_resolution")
+    fe_stage = FEStage(**_fields(FEStage, fe_stage, "fe_stage"))
+    return Config(space, objective, settings, fe_stage)
 
 
 def robust_from_table(table: dict) -> Robust:
@@ -159,15 +174,15 @@ def _variables(table: dict) -> tuple[dict, dict]:
 def _start(base: swgjax.Design, starts: dict, objective: Objective) -> swgjax.Design:
     """``base`` with each flank modification of the study at its start: K zeros (the
     involute) or the conjugate CS space fitted by K coefficients (:func:`conjugate_start`)."""
-    fields = {f: np.zeros(k) if start == "zero" else conjugate_start(base, k, objective.options) for f, (k, start) in starts.items()}
+    fields = {f: np.zeros(k) if start == "zero" else conjugate_start(base, k, analytic_counterpart(objective.model)) for f, (k, start) in starts.items()}
     return dataclasses.replace(base, **fields)
 
 
-def conjugate_start(design: swgjax.Design, count: int, options: swgjax.Options) -> np.ndarray:
+def conjugate_start(design: swgjax.Design, count: int, model: swgjax.Analytic) -> np.ndarray:
     """The K = ``count`` CS coefficients (mm) fitted to the conjugate CS space of ``design``
-    (zero backlash) for the positioning of ``options`` (formulation §8): the adapter to
-    ``swgjax.conjugate_space(...).fitted``."""
-    return np.asarray(swgjax.conjugate_space(design, method=options, backlash=0.0, count=count).fitted, dtype=float)
+    (zero backlash) for the positioning of the analytic ``model`` (docs/profiles.md): the
+    adapter to ``swgjax.conjugate_space(...).fitted``."""
+    return np.asarray(swgjax.conjugate_space(design, method=model, backlash=0.0, count=count).fitted, dtype=float)
 
 
 def load_config(path, design: swgjax.Design | None = None) -> Config:

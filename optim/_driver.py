@@ -39,7 +39,6 @@ import optax
 import swgjax
 
 OPTIMIZERS = ("lbfgs", "adam")
-FIDELITIES = ("analytic", "fem")
 REASONS = ("running", "gradient norm", "relative change", "max steps")
 
 
@@ -55,9 +54,6 @@ class Settings:
         starts: number of starts (1 = only the given design; more are drawn uniformly
             inside the bounds from ``seed``, and the best run is returned).
         seed: PRNG seed of the extra starts.
-        fidelity: ``"analytic"`` (the study on the analytic clearances) or ``"fem"`` (then
-            an L-BFGS stage on the FE clearances from the analytic optimum, see
-            :class:`optim.FESettings`).
     """
 
     name: str = "lbfgs"
@@ -67,13 +63,10 @@ class Settings:
     rtol: float = 1e-12
     starts: int = 1
     seed: int = 0
-    fidelity: str = "analytic"
 
     def __post_init__(self):
         if self.name not in OPTIMIZERS:
             raise ValueError(f"optimizer={self.name!r} is invalid: allowed are " + ", ".join(OPTIMIZERS))
-        if self.fidelity not in FIDELITIES:
-            raise ValueError(f"fidelity={self.fidelity!r} is invalid: allowed are " + ", ".join(FIDELITIES))
         for key in ("steps", "starts", "seed"):
             swgjax.check_integer(key, getattr(self, key), 0 if key == "seed" else 1)
         for key in ("gtol", "rtol"):

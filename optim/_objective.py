@@ -12,7 +12,7 @@ import numpy as np
 import swgjax
 
 from ._robust import Robust, robust_terms
-from ._teeth import Teeth, clearances, teeth
+from ._teeth import Teeth, teeth
 from ._terms import TERMS, teeth_terms
 
 DEFAULT_WEIGHTS = {"uniformity": 1.0, "interference": 10.0, "engagement": 1.0, "contact": 1.0}
@@ -26,8 +26,10 @@ class Objective:
 
     Attributes:
         weights: {term: weight ≥ 0}; terms not listed have weight 0 (see :data:`TERMS`).
-        options: the backlash options inside the objective (:class:`swgjax.Options`;
-            the unmasked continuous extension is always used).
+        model: the clearance model of the objective (:class:`swgjax.Analytic` or
+            :class:`swgjax.FE`; the unmasked continuous extension is always used). With
+            the FE model :func:`optim.optimize` runs an analytic stage first
+            (:func:`analytic_counterpart`).
         zone_deg: the working zone φ ≤ zone_deg (deg) whose teeth must stay engaged.
         engage_width: δ, width of the smooth engagement weight S(o/δ), mm.
         engage_depth: d_Z, the radial overlap every zone tooth must keep, mm.
@@ -44,7 +46,7 @@ class Objective:
     """
 
     weights: tuple[tuple[str, float], ...] = tuple(DEFAULT_WEIGHTS.items())
-    options: swgjax.Options = swgjax.Options("arclength:softmin", masked=False)
+    model: object = swgjax.Analytic("arclength:softmin", masked=False)  # swgjax.Analytic or swgjax.FE
     zone_deg: float = 60.0
     engage_width: float = 0.010
     engage_depth: float = 0.020
@@ -73,8 +75,9 @@ class Objective:
         if not any(w > 0 for w in weights.values()):
             raise ValueError("all objective weights are 0: allowed is at least one weight > 0")
         object.__setattr__(self, "weights", tuple((n, float(w)) for n, w in weights.items()))
-        if not isinstance(self.options, swgjax.Options):
-            raise ValueError(f"options={self.options!r} is invalid: allowed is a swgjax.Options")
+        kind = swgjax.model_kind(self.model)  # a TypeError for anything else
+        if kind == "fem" and self.robust is not None:
+            raise ValueError("robust with the FE model is invalid: the as-built gears act on the analytic model (kind = \"analytic\")")
         positive = ("engage_width", "softness", "contact_threshold", "stress_allow", "youngs_modulus")
         for name in positive:
             value = getattr(self, name)
@@ -93,21 +96,28 @@ def between_angles(design, positions: int) -> np.ndarray:
     return np.linspace(0.0, math.pi / 2, positions * (design.z_flex // 4) + 1)
 
 
-def objective_terms(design, objective: Objective = Objective(), fem=None) -> dict:
+def analytic_counterpart(model) -> swgjax.Analytic:
+    """The analytic model of the first stage of an FE study: arc length with the FE
+    model's metric and softmin temperature (``model`` itself if analytic)."""
+    if isinstance(model, swgjax.Analytic):
+        return model
+    return swgjax.Analytic(f"arclength:{model.metric}", tau=model.tau, masked=False)
+
+
+def objective_terms(design, objective: Objective = Objective()) -> dict:
     """{term: value} of ``design`` for the terms with nonzero weight (µm-based units).
 
-    The clearances are the analytic ones of ``objective.options`` or, with ``fem`` (a
-    :class:`swgjax.fem.Options`), those of the FE model (:func:`optim.clearances`). ``design``
-    may be traced; the tooth angles are those of ``swgjax.tooth_angles``.
+    The clearances are those of ``objective.model`` at its tooth angles. ``design`` may
+    be traced.
     """
-    return design_terms(clearances(design, objective.options, fem), design, objective, fem)
+    return design_terms(teeth(design, objective.model), design, objective)
 
 
-def design_terms(t: Teeth, design, objective: Objective, fem=None) -> dict:
+def design_terms(t: Teeth, design, objective: Objective) -> dict:
     """{term: value} from the nominal clearances ``t`` (µm) of ``design``: the terms of
     :func:`optim.teeth_terms`; with ``objective.robust`` the per-tooth terms become their
     expectations over the as-built gears and ``chance`` is added (:mod:`optim._robust`)."""
-    terms = teeth_terms(t, design, objective, between_clearances(design, objective, fem))
+    terms = teeth_terms(t, design, objective, between_clearances(design, objective))
     if objective.robust is None:
         return terms
     weights = dict(objective.weights)
@@ -115,13 +125,13 @@ def design_terms(t: Teeth, design, objective: Objective, fem=None) -> dict:
     return terms | {n: v for n, v in robust.items() if weights.get(n, 0.0)}
 
 
-def between_clearances(design, objective: Objective, fem=None) -> Teeth | None:
+def between_clearances(design, objective: Objective) -> Teeth | None:
     """The analytic clearances at :func:`between_angles` where the ``interference`` term
-    looks (``objective.positions`` > 1), else None. The FE objective (``fem``) keeps the
-    tooth angles: its mesh holds one WG position."""
-    if objective.positions == 1 or fem is not None or dict(objective.weights).get("interference", 0.0) == 0:
+    looks (``objective.positions`` > 1), else None. The FE model keeps the tooth angles:
+    its mesh holds one WG position."""
+    if objective.positions == 1 or swgjax.model_kind(objective.model) == "fem" or dict(objective.weights).get("interference", 0.0) == 0:
         return None
-    return teeth(design, between_angles(design, objective.positions), objective.options)
+    return teeth(design, objective.model, between_angles(design, objective.positions))
 
 
 def total(terms: dict, objective: Objective):
@@ -130,7 +140,6 @@ def total(terms: dict, objective: Objective):
     return sum(weights[name] * value for name, value in terms.items())
 
 
-def objective_value(design, objective: Objective = Objective(), fem=None):
-    """The scalar objective Σ weight·term of ``design`` (differentiable; ``fem`` as in
-    :func:`objective_terms`)."""
-    return total(objective_terms(design, objective, fem), objective)
+def objective_value(design, objective: Objective = Objective()):
+    """The scalar objective Σ weight·term of ``design`` (differentiable)."""
+    return total(objective_terms(design, objective), objective)

@@ -1,9 +1,10 @@
 """``optimize``: the design study end to end (space → objective → driver → result).
 
-With ``fidelity = "fem"`` the study has two stages on the same objective terms, variables
-and bounds: the analytic optimum, then L-BFGS on the clearances of the nonlinear,
-roller-supported FE model (:func:`swgjax.fem.backlash`) started from it; both optima are
-then checked by the FE model on the final mesh (``min`` metric).
+With the FE model (``Objective.model`` a :class:`swgjax.FE`) the study has two stages on
+the same objective terms, variables and bounds: the optimum of its analytic counterpart
+(:func:`optim.analytic_counterpart`), then L-BFGS on the FE clearances started from it
+(:class:`FEStage`); both optima are then checked by the FE model on the check mesh
+(``min`` metric).
 """
 
 from __future__ import annotations
@@ -19,38 +20,32 @@ import numpy as np
 import swgjax
 
 from ._driver import REASONS, Settings, evaluate, run
-from ._objective import Objective, design_terms, total
+from ._objective import Objective, analytic_counterpart, design_terms, total
 from ._result import Result, Runs, Stage, optimality
 from ._space import Space
-from ._teeth import Teeth, clearances, fe_options
+from ._teeth import Teeth, teeth
 from ._verify import fe_verify
 
 
 @dataclasses.dataclass(frozen=True)
-class FESettings:
-    """The FE stage of ``fidelity = "fem"`` (the ``[fem]`` table of a study config).
+class FEStage:
+    """The FE stage of a study with the FE model (the ``[fe_stage]`` table of a config).
 
     Attributes:
-        resolution: mesh of the FE objective (``coarse``, ``default``, ``fine``).
-        final_resolution: mesh of the final FE check of both optima (``min`` metric).
         steps: L-BFGS steps of the FE stage (each a few seconds at the default mesh).
         rtol: its relative-change tolerance (the gradient tolerance is ``[optimizer] gtol``).
-        max_iterations: Newton iterations per load step before ``ConvergenceError``.
+        check_resolution: mesh of the final FE check of both optima (``min`` metric).
     """
 
-    resolution: str = "default"
-    final_resolution: str = "fine"
     steps: int = 40
     rtol: float = 1e-9
-    max_iterations: int = 20
+    check_resolution: str = "fine"
 
     def __post_init__(self):
         levels = tuple(swgjax.fem.LEVELS)
-        for key in ("resolution", "final_resolution"):
-            if getattr(self, key) not in levels:
-                raise ValueError(f"[fem] {key}={getattr(self, key)!r} is invalid: allowed are " + ", ".join(levels))
-        for key in ("steps", "max_iterations"):
-            swgjax.check_integer(key, getattr(self, key), 1)
+        if self.check_resolution not in levels:
+            raise ValueError(f"[fe_stage] check_resolution={self.check_resolution!r} is invalid: allowed are " + ", ".join(levels))
+        swgjax.check_integer("steps", self.steps, 1)
         swgjax.check_number("rtol", self.rtol, low=0.0)
 
 
@@ -59,21 +54,20 @@ class Loss:
     """f(u; space) = the objective of the design at x = space.to_box(u), with its terms.
 
     A hashable function of the unconstrained variables u (n,) and of the space (data): the
-    static part of the optimizer's compiled code, equal for equal objectives. With ``fem``
-    (a :class:`swgjax.fem.Options`) the clearances are those of the FE model.
+    static part of the optimizer's compiled code, equal for equal objectives; the
+    clearances are those of ``objective.model``.
     """
 
     objective: Objective
-    fem: swgjax.fem.Options | None = None
 
     def clearances(self, u, space: Space) -> Teeth:
         """The unmasked clearances (µm) of the design at u."""
-        return clearances(space.design(space.to_box(u)), self.objective.options, self.fem)
+        return teeth(space.design(space.to_box(u)), self.objective.model)
 
     def __call__(self, u, space: Space):
         t = self.clearances(u, space)
         design = space.design(space.to_box(u))
-        terms = design_terms(t, design, self.objective, self.fem)
+        terms = design_terms(t, design, self.objective)
         return total(terms, self.objective), (terms, t)
 
 
@@ -100,15 +94,15 @@ def _box_slope(space: Space, u):
 
 
 def optimize(
-    space: Space, objective: Objective = Objective(), settings: Settings = Settings(), fem: FESettings = FESettings(), *, x0=None, start_points=None, progress=None
+    space: Space, objective: Objective = Objective(), settings: Settings = Settings(), fe_stage: FEStage = FEStage(), *, x0=None, start_points=None, progress=None
 ) -> Result:
     """Minimize ``objective`` over ``space`` from ``x0`` (default: the base design's values).
 
     ``x0`` and ``start_points`` are in library units (as :attr:`Space.lower`). With
     ``settings.starts`` > 1 the extra starts are drawn inside the bounds and all run
     together (vmapped); ``start_points`` (S, n) gives them explicitly instead. The best
-    run is returned, and every run is kept in ``Result.runs``. With
-    ``settings.fidelity == "fem"`` the FE stage (``fem``, module docstring) follows and its
+    run is returned, and every run is kept in ``Result.runs``. With the FE model the
+    analytic stage is followed by the FE stage (``fe_stage``, module docstring), whose
     result is returned; ``Result.stages`` holds every stage. ``progress(message)``, if
     given, receives status lines (compilation, steps; one per FE step).
     """
@@ -117,27 +111,28 @@ def optimize(
     say = progress or (lambda message: None)
     x0 = space.values(space.base) if x0 is None else np.asarray(x0, dtype=float)
     first = starts(space, settings, x0) if start_points is None else np.asarray(start_points, dtype=float)
-    if settings.fidelity == "fem":  # what the FE stage needs, checked before the analytic stage
-        fe = fe_options(objective.options, resolution=fem.resolution, max_iterations=fem.max_iterations)
+    fe = objective.model if swgjax.model_kind(objective.model) == "fem" else None
+    if fe is not None:  # what the FE stage needs, checked before the analytic stage
         swgjax.fem.check_inputs(space.base, fe)
+    analytic = dataclasses.replace(objective, model=analytic_counterpart(objective.model))
     start = time.perf_counter()
-    result, t, u = _minimize(space, Loss(objective), settings, first, space.from_box(first), progress)
-    stages = [Stage("analytic", objective.options.method, result, time.perf_counter() - start, t)]
-    if settings.fidelity == "fem":
-        say(f"FE stage: L-BFGS on the {_model(fe, space.base)} clearances from the analytic optimum ...")
+    result, t, u = _minimize(space, Loss(analytic), settings, first, space.from_box(first), progress)
+    stages = [Stage("analytic", analytic.model.method, result, time.perf_counter() - start, t)]
+    if fe is not None:
+        say(f"FE stage: L-BFGS on the {describe(fe, space.base)} clearances from the analytic optimum ...")
         start = time.perf_counter()
-        lbfgs = dataclasses.replace(settings, name="lbfgs", steps=fem.steps, rtol=fem.rtol, starts=1)
+        lbfgs = dataclasses.replace(settings, name="lbfgs", steps=fe_stage.steps, rtol=fe_stage.rtol, starts=1)
         with swgjax.fem.convergence_errors("FE stage: "):
-            swgjax.fem.backlash(result.design, fe)  # meshes the topology and checks the start for the FE model
-            fe_result, fe_t, _ = _minimize(space, Loss(objective, fe), lbfgs, result.x[None], u[None], progress, worst_clearance)
-        stages.append(Stage("fem", _model(fe, space.base), fe_result, time.perf_counter() - start, fe_t))
-        say(f"final FE check of both optima ({fem.final_resolution} mesh, min metric) ...")
-        stages = [dataclasses.replace(s, check=fe_verify(s.result.design, fem.final_resolution)) for s in stages]
+            swgjax.backlash(result.design, model=fe)  # meshes the topology and checks the start for the FE model
+            fe_result, fe_t, _ = _minimize(space, Loss(objective), lbfgs, result.x[None], u[None], progress, worst_clearance)
+        stages.append(Stage("fem", describe(fe, space.base), fe_result, time.perf_counter() - start, fe_t))
+        say(f"final FE check of both optima ({fe_stage.check_resolution} mesh, min metric) ...")
+        stages = [dataclasses.replace(s, check=fe_verify(s.result.design, fe_stage.check_resolution)) for s in stages]
     return dataclasses.replace(stages[-1].result, stages=tuple(stages))
 
 
-def _model(fe, design) -> str:
-    """A description of the FE clearances of ``fe`` (:class:`swgjax.fem.Options`) of ``design``."""
+def describe(fe, design) -> str:
+    """A description of the FE model ``fe`` (:class:`swgjax.FE`) for ``design``."""
     kind = "nonlinear" if fe.nonlinear else "linear"
     support = fe.support or swgjax.fem.default_support(design)
     return f"FE ({kind}, {support} support, {fe.resolution} mesh, {fe.metric})"

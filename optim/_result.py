@@ -29,7 +29,7 @@ class Runs:
 
 @dataclasses.dataclass(frozen=True)
 class Stage:
-    """One stage of a study (``analytic``, then ``fem`` with ``fidelity = "fem"``).
+    """One stage of a study (``analytic``, then ``fem`` with the FE model).
 
     Attributes:
         name: ``"analytic"`` or ``"fem"``.
@@ -39,8 +39,8 @@ class Stage:
         seconds: wall time of the stage, s (compilation included).
         teeth: per-tooth clearances of its model at its optimum, µm (numpy, unmasked:
             engaged where the overlap is ≥ 0).
-        check: the final FE check of its optimum (:func:`optim.fe_verify`), with
-            ``fidelity = "fem"``; else None.
+        check: the final FE check of its optimum (:func:`optim.fe_verify`), with the
+            FE model; else None.
     """
 
     name: str

@@ -57,7 +57,7 @@ class Robust:
         tau: soft-minimum temperature over the cycle, mm.
         width: width w of the smoothed interference indicator σ(−W/w), mm.
         verify_samples, verify_seed, verify_positions: the independent Monte Carlo of
-            the result (:func:`optim.robust_check`; 0 samples: none).
+            the result (:func:`swgjax.as_built_check`; 0 samples: none).
     """
 
     tolerances: swgjax.Tolerances = swgjax.Tolerances(w0=0.002, pitch_flex=0.002)
@@ -140,7 +140,7 @@ def _cycle_samples(design, objective):
     robust: Robust = objective.robust
     tooth_terms, global_terms = robust.tolerances.terms()
     cycle = robust.cycle(design)
-    sens = swgjax.cycle_sensitivities(design, cycle, objective.options, tooth_terms, global_terms)
+    sens = swgjax.cycle_sensitivities(design, cycle, objective.model, tooth_terms, global_terms)
     delta = objective.engage_width
 
     def one(e):

@@ -60,16 +60,20 @@ from ._io import read_toml as read_toml
 from ._io import save_design as save_design
 from ._io import to_file_units as to_file_units
 from ._mesh_cycle import MeshCycle as MeshCycle
+from ._model import KINDS as MODEL_KINDS
+from ._model import model_from_table as model_from_table
+from ._model import model_kind as model_kind
+from ._model import renamed_table as renamed_table
 from ._modification import MIN_COEFFICIENTS as MIN_COEFFICIENTS
 from ._output_backlash import ARCMIN as ARCMIN
 from ._output_backlash import OutputBacklash as OutputBacklash
 from ._output_backlash import cycle_grid as cycle_grid
 from ._output_backlash import output_backlash as output_backlash
-from ._options import METRICS as METRICS
-from ._options import POSITIONINGS as POSITIONINGS
-from ._options import PRESETS as PRESETS
-from ._options import Options as Options
-from ._options import parse_method as parse_method
+from ._analytic_model import METRICS as METRICS
+from ._analytic_model import POSITIONINGS as POSITIONINGS
+from ._analytic_model import PRESETS as PRESETS
+from ._analytic_model import Analytic as Analytic
+from ._analytic_model import parse_method as parse_method
 from ._positioning import Field as Field
 from ._positioning import Root as Root
 from ._profiles import space_half_angle as space_half_angle
@@ -109,6 +113,7 @@ __version__ = "0.1.0"
 
 _LAZY = {
     "fem": "swgjax.fem",
+    "FE": "swgjax.fem._model",
     "figures": "swgjax.figures",
     "backlash_figure": "swgjax.figures",
     "export_profiles": "swgjax._export",
@@ -129,12 +134,17 @@ _LAZY = {
     "global_in_design_units": "swgjax._sweep._tolerance",
     "deviation_subset": "swgjax._sweep._tolerance",
     "clopper_pearson": "swgjax._sweep._statistics",
+    "AsBuiltCheck": "swgjax._review._as_built",
+    "as_built_check": "swgjax._review._as_built",
+
     "wilson": "swgjax._sweep._statistics",
 }
 """Public names whose modules import scipy, matplotlib, ezdxf or the FEM: loaded on first use."""
 
 
-__getattr__ = _lazy_attributes(__name__, _LAZY)
+_RENAMED = {"Options": "swgjax.Analytic (the analytic clearance model; the FE model is swgjax.FE)"}
+
+__getattr__ = _lazy_attributes(__name__, _LAZY, _RENAMED)
 
 
 def __dir__():

@@ -19,21 +19,27 @@ import numpy as np
 
 from ._clearance import flank_clearance
 from ._geometry import geometry
-from ._options import Options
-from ._positioning import position
+from ._analytic_model import Analytic
+from ._positioning import nominal_field, position
 from ._rollers import centred, check_as_built, lobe_centre, lobe_field, lobe_parity
 from ._runtime_check import checked
 from ._validate import is_concrete, validate_design
 
 
 class Backlash(NamedTuple):
-    """Per-tooth backlash; every field has the shape of ``phi``.
+    """Per-tooth backlash of any clearance model; every field has the shape of ``phi``.
 
-    Clearances are NaN where the flank is not engaged (out of radial overlap): mask them
-    with ``engaged_plus``/``engaged_minus``. The NaN is a constant, so gradients of masked
+    The + flank is the one facing increasing φ (it closes when the FS turns forward
+    relative to the CS), the − flank the other. Clearances are NaN where the flank is not
+    engaged (out of radial overlap) unless the model has ``masked=False``: mask them with
+    ``engaged_plus``/``engaged_minus``. The NaN is a constant, so gradients of masked
     expressions (``jnp.where(engaged, j, 0)``) stay finite. ``overlap`` is the signed
     depth by which the metric's flank span reaches into the CS radial band [r_a2, r_f2]
     (engaged iff ≥ 0 on both flanks): a smooth measure for engagement weights.
+
+    The fields of the tooth: the root point (ρ, φ_1) and tilt μ, and the neutral-layer
+    displacement (w, v) of the material point at φ, with θ_v = φ_1 − φ. For the FE model
+    they are measured at the tooth-axis node on r_m of the deformed mesh.
     """
 
     phi: jax.Array  # undeformed FS tooth axis angle, rad
@@ -48,7 +54,11 @@ class Backlash(NamedTuple):
     rho: jax.Array  # polar radius of the tooth root point, mm
     phi1: jax.Array  # polar angle of the tooth root point, rad
     mu: jax.Array  # tilt of the tooth axis from the radius vector, rad
-    residual: jax.Array  # arc-length root residual |A(φ_1) − r_m φ|, mm (0 for others)
+    w: jax.Array  # radial displacement u·e_r of the neutral-layer point at φ, mm
+    v: jax.Array  # tangential displacement u·e_θ there, mm
+    theta_v: jax.Array  # φ_1 − φ, rad
+    residual: jax.Array  # the solve's residual: analytic |A(φ_1) − r_m φ|, mm (0 but for
+    # arc length); FE ‖F_free‖/F_scale of the last Newton iterate
 
 
 def tooth_angles(design) -> np.ndarray:
@@ -66,14 +76,14 @@ def reduce_angle(phi):
 
 
 def tooth_backlash(
-    design, phi, options: Options = Options(), root_offset=0.0, space_offset=0.0, *, centre=None, rollers=None
+    design, phi, model: Analytic = Analytic(), root_offset=0.0, space_offset=0.0, *, centre=None, rollers=None
 ) -> Backlash:
     """Backlash of one FS tooth (scalar ``phi``, rad) of a validated (or traced) design.
 
     Args:
         design: a :class:`swgjax.Design`, already validated (this function never checks).
         phi: undeformed axis angle of the tooth, rad, any real value.
-        options: the method and its solver settings.
+        model: the method and its solver settings.
         root_offset: angular position error of this FS tooth, rad (its root sits at the
             material angle φ + root_offset): a FS pitch deviation.
         space_offset: angular position error of the CS space it meets, rad (the space is
@@ -100,14 +110,16 @@ def tooth_backlash(
         parity = lobe_parity(phi)
     if rollers is not None:
         field = lobe_field(design, jnp.asarray(rollers, dtype=float), parity, geometry(design).rm)
-    root = position(design, geometry(design).rm, q + root_offset, options, field)
+    field = nominal_field(design) if field is None else field
+    root = position(design, geometry(design).rm, q + root_offset, model, field)
+    material = field.at(q + root_offset)  # the neutral-layer displacement at φ
     if centre is not None:
         root = centred(root, lobe_centre(jnp.asarray(centre, dtype=float), parity))
     phi_b = q * design.z_flex / design.z_circular + space_offset
     # both flanks through one traced flank function (half the compile time)
-    both = jax.vmap(lambda side: flank_clearance(design, root, phi_b, side, options))(jnp.asarray([1.0, -1.0]))
+    both = jax.vmap(lambda side: flank_clearance(design, root, phi_b, side, model))(jnp.asarray([1.0, -1.0]))
     engaged = both.engaged
-    j = jnp.where(engaged, both.j, jnp.nan) if options.masked else both.j
+    j = jnp.where(engaged, both.j, jnp.nan) if model.masked else both.j
     return Backlash(
         phi=phi,
         j_plus=j[0],
@@ -121,41 +133,48 @@ def tooth_backlash(
         rho=root.rho,
         phi1=root.phi1,
         mu=root.mu,
+        w=material.w,
+        v=material.v,
+        theta_v=root.phi1 - (q + root_offset),
         residual=root.residual,
     )
 
 
-_REMOVED = ("method", "flank_samples", "tau", "newton_iterations", "quadrature_nodes", "implicit", "masked")
+_SETTINGS = ("method", "flank_samples", "tau", "newton_iterations", "quadrature_nodes", "implicit", "masked")
 
 
-def backlash(design, phi=None, options: Options = Options(), *, check: bool = True, **removed) -> Backlash:
-    """Backlash of ``design`` at FS tooth angles ``phi``.
+def backlash(design, phi=None, model=Analytic(), *, check: bool = True, **removed) -> Backlash:
+    """Backlash of ``design`` at FS tooth angles ``phi`` by a clearance ``model``.
 
     Args:
         design: a :class:`swgjax.Design` (may be traced: works under ``jit``, ``vmap``
-            and ``grad``).
+            and ``grad``, for either model).
         phi: undeformed tooth axis angles, rad, any shape; default the tooth positions
             0 ≤ φ_k ≤ π/2. The backlash is π-periodic in φ (φ is reduced into
-            [−π/2, π/2] first) and φ → −φ mirrors it (j₊ and j₋ swap).
-        options: a :class:`swgjax.Options` (method, flank samples, τ, solver settings,
-            masking); default ``Options()``, the exact arc-length method.
-        check: validate a traced design at run time (raises an error naming the
-            parameter; a concrete design is always validated before tracing).
+            [−π/2, π/2] first) and φ → −φ mirrors it (j₊ and j₋ swap). The FE model
+            computes the tooth angles of its mesh: ``phi`` must be None.
+        model: the clearance model: a :class:`swgjax.Analytic` (default
+            ``Analytic()``, the exact arc-length method) or a :class:`swgjax.FE` (the FE
+            of the toothed ring, docs/fem.md).
+        check: validate a traced design at run time (analytic model; raises an error
+            naming the parameter; a concrete design is always validated before tracing).
 
     Returns:
-        A :class:`Backlash` with per-tooth clearances (mm) and root positions.
+        A :class:`Backlash` with per-tooth clearances (mm), engagement and the fields.
 
     Example:
-        >>> b = swgjax.backlash(swgjax.seed_design(), options=swgjax.Options("shen"))
+        >>> b = swgjax.backlash(swgjax.seed_design(), model=swgjax.Analytic("shen"))
         >>> b.j_plus.shape
         (36,)
     """
     if removed:
         name = next(iter(removed))
-        hint = f"options=swgjax.Options({name}=...)" if name in _REMOVED else "the documented arguments"
+        if name == "options":
+            raise TypeError("backlash() got the keyword 'options': it is renamed model= (a swgjax.Analytic or swgjax.FE)")
+        hint = f"model=swgjax.Analytic({name}=...)" if name in _SETTINGS else "the documented arguments"
         raise TypeError(f"backlash() got the keyword {name!r}: pass {hint} instead")
-    if not isinstance(options, Options):
-        raise TypeError(f"options={options!r} is invalid: allowed is a swgjax.Options, e.g. swgjax.Options('shen')")
+    if not isinstance(model, Analytic):
+        return _fe_backlash(design, phi, model)
     if phi is None:
         phi = tooth_angles(design)
     elif not isinstance(phi, jax.core.Tracer) and not np.all(np.isfinite(phi)):
@@ -163,7 +182,20 @@ def backlash(design, phi=None, options: Options = Options(), *, check: bool = Tr
     if is_concrete(design):
         validate_design(design)  # e.g. built by tree_map, which skips the constructor
         check = False
-    return _backlash(design, jnp.asarray(phi, dtype=float), options=options, check=check)
+    return _backlash(design, jnp.asarray(phi, dtype=float), options=model, check=check)
+
+
+def _fe_backlash(design, phi, model) -> Backlash:
+    """The FE model's backlash (loads :mod:`swgjax.fem`, scipy with it, on first use)."""
+    from .fem import _backlash as fe, _model
+
+    if not isinstance(model, _model.FE):
+        raise TypeError(f"model={model!r} is invalid: allowed is a swgjax.Analytic or a swgjax.FE, e.g. swgjax.Analytic('shen')")
+    if phi is not None:
+        raise ValueError("phi is invalid for the FE model: it computes the tooth angles of its mesh (pass phi=None)")
+    if is_concrete(design):
+        validate_design(design)
+    return fe.backlash(design, model)
 
 
 @functools.partial(jax.jit, static_argnames=("options", "check"))

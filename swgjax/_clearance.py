@@ -19,7 +19,7 @@ import jax.numpy as jnp
 
 from ._geometry import geometry
 from ._modification import resolving_samples
-from ._options import METRICS, Options
+from ._analytic_model import METRICS, Analytic
 from ._positioning import Root
 from ._profiles import cs_half_angle, fs_flank_point, fs_half_angle
 
@@ -163,7 +163,7 @@ def refined_minimum(gap, r, g):
     return jnp.where(interior, jnp.minimum(g[k], refined), jnp.where(inside, refined, g[k]))
 
 
-def flank_clearance(design, root: Root, phi_b, side, options: Options) -> FlankClearance:
+def flank_clearance(design, root: Root, phi_b, side, options: Analytic) -> FlankClearance:
     """Clearance of flank ``side`` of the tooth with root ``root`` against the CS space
     centred at ``phi_b`` (rad), by the metric of ``options.method``."""
     geom = geometry(design)

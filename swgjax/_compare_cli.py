@@ -23,7 +23,8 @@ from ._cli_common import (
     write_json,
 )
 from ._io import design_to_dict
-from ._options import PRESETS, Options
+from ._model import model_kind
+from ._analytic_model import PRESETS, Analytic
 from ._summary import flank_summary, interference_zones
 from ._units import DEG
 
@@ -49,7 +50,10 @@ def register(subparsers) -> None:
         "--method",
         action="append",
         metavar="M",
-        help="preset (" + ", ".join(PRESETS) + ") or POSITIONING:METRIC; repeatable (default: all presets)",
+        help=(
+            "clearance model: an analytic preset (" + ", ".join(PRESETS) + ") or POSITIONING:METRIC, or fem "
+            "(the nonlinear FE, default mesh; fem:METRIC with METRIC tip, min or softmin); repeatable (default: all presets)"
+        ),
     )
     p.add_argument("--flank-samples", type=int, default=32, metavar="N", help="samples along the flank for min/softmin (default 32)")
     add_json_argument(p, "the per-tooth results")
@@ -59,14 +63,30 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def model_of_name(name: str, flank_samples: int):
+    """The clearance model of a ``--method`` name: an analytic method, or ``fem`` /
+    ``fem:METRIC`` (:class:`swgjax.FE` with its defaults)."""
+    kind, _, metric = name.partition(":")
+    if kind != "fem":
+        return Analytic(name, flank_samples=flank_samples)
+    from .fem._model import FE
+
+    return FE(metric=metric or "min")
+
+
 def evaluate(design, methods, flank_samples, progress=None):
     """{method: Backlash (numpy)} for each method name, at the default tooth angles."""
-    options = [Options(m, flank_samples=flank_samples) for m in methods]  # fail fast, before any computation
+    models = [model_of_name(m, flank_samples) for m in methods]  # fail fast, before any computation
+    for model in models:
+        if model_kind(model) == "fem":
+            from .fem._backlash import check_inputs
+
+            check_inputs(design, model)
     progress = progress or Progress("compare", quiet=True)
     out = {}
-    for m, opt in zip(methods, options):
+    for m, model in zip(methods, models):
         with progress.step(f"{m}: compiling and evaluating (first run of this method)"):
-            res = backlash(design, options=opt)
+            res = backlash(design, model=model)
             out[m] = type(res)(*(np.asarray(x) for x in res))
     return out
 

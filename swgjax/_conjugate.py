@@ -31,7 +31,7 @@ import numpy as np
 from . import _modification
 from ._clearance import DeformedFlank, polar
 from ._geometry import geometry
-from ._options import Options
+from ._analytic_model import Analytic
 from ._positioning import position
 from ._profiles import cs_half_angle, cs_involute_half_angle
 from ._units import integer, number
@@ -169,8 +169,8 @@ def _padded(radii) -> tuple[jax.Array, int]:
     return jnp.asarray(np.concatenate([r, np.full(size - r.size, r[-1])])), r.size
 
 
-def _options(method) -> Options:
-    return method if isinstance(method, Options) else Options(method=method)
+def _options(method) -> Analytic:
+    return method if isinstance(method, Analytic) else Analytic(method=method)
 
 
 def envelope(design, radii, method="arclength", *, phi_samples: int = PHI_SAMPLES, quarter: bool = True):
@@ -226,7 +226,7 @@ class ConjugateSpace:
     """
 
     base: object  # the input Design
-    method: str  # the Options method whose positioning was used
+    method: str  # the Analytic method whose positioning was used
     phi_samples: int  # φ samples on [0, π/2] before refinement
     backlash: float  # j_t, mm: the clearance that the CS half-angle η_conj + j_t/r gives
     radii: np.ndarray  # r, mm, increasing, within [r_a2, r_f2]
@@ -416,8 +416,8 @@ def conjugate_space(
 
     Args:
         design: a concrete :class:`swgjax.Design`.
-        method: an Options method (preset or ``"POSITIONING:METRIC"``; only the positioning
-            matters) or a :class:`swgjax.Options` (its solver settings are used).
+        method: an Analytic method (preset or ``"POSITIONING:METRIC"``; only the positioning
+            matters) or a :class:`swgjax.Analytic` (its solver settings are used).
         backlash: j_t ≥ 0, mm: the CS half-angle η_conj + j_t/r leaves every FS tooth
             position a ``min`` clearance ≥ j_t.
         count: K ≥ 4, coefficients of the fitted ``circular_modification``.

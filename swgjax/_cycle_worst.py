@@ -40,7 +40,7 @@ import numpy as np
 from ._backlash import tooth_backlash
 from ._design import Design
 from ._mesh_cycle import MeshCycle
-from ._options import Options
+from ._analytic_model import Analytic
 from ._validate import validate_design
 
 TOOTH_TERMS = ("root", "space", "radial", "tangential")
@@ -102,7 +102,7 @@ def as_built_design(design, glob, global_terms):
 def cycle_sensitivities(
     design,
     cycle: MeshCycle,
-    options: Options,
+    model: Analytic,
     tooth_terms: tuple[str, ...] = TOOTH_TERMS,
     global_terms: tuple[str, ...] = (),
     rollers=None,
@@ -112,12 +112,12 @@ def cycle_sensitivities(
     Args:
         design: the (validated or traced) design, its global deviations already applied.
         cycle: the mesh cycle and its WG-angle resolution.
-        options: backlash options (the unmasked continuous extension is used).
+        model: backlash model (the unmasked continuous extension is used).
         tooth_terms: the per-tooth errors to differentiate by (subset of TOOTH_TERMS).
         global_terms: the global errors to differentiate by (subset of GLOBAL_TERMS).
         rollers: (4,) roller angle deviations applied exactly (rad), or None.
     """
-    options = dataclasses.replace(options, masked=False)
+    model = dataclasses.replace(model, masked=False)
     q = jnp.asarray(cycle.local_angles())
     ratio = design.z_flex / design.z_circular
     n_tooth = len(tooth_terms)
@@ -131,7 +131,7 @@ def cycle_sensitivities(
         if "radial" in t or "tangential" in t:
             local = t.get("radial", 0.0) * u_r + t.get("tangential", 0.0) * u_t
             centre = (1.0 - 2.0 * (lobe % 2)) * local  # S_w = (−1)^ℓ · local
-        b = tooth_backlash(d, lobe * math.pi + qi, options, t.get("root", 0.0), t.get("space", 0.0), **_as_built(centre, r))
+        b = tooth_backlash(d, lobe * math.pi + qi, model, t.get("root", 0.0), t.get("space", 0.0), **_as_built(centre, r))
         return jnp.stack([b.j_plus, b.j_minus]), jnp.stack([b.overlap_plus, b.overlap_minus])
 
     def point(lobe, qi):
@@ -282,7 +282,7 @@ def cycle_softmin(sens: CycleSensitivity, sample: AsBuiltErrors, cycle: MeshCycl
     return -tau * jax.nn.logsumexp(terms)
 
 
-def cycle_brute_force(design, sample: AsBuiltErrors, cycle: MeshCycle, options: Options, global_terms=(), revolutions: int | None = None, batch_size: int = 4096):
+def cycle_brute_force(design, sample: AsBuiltErrors, cycle: MeshCycle, model: Analytic, global_terms=(), revolutions: int | None = None, batch_size: int = 4096):
     """Exact clearances (T, z_f, 2) of every tooth at every WG angle of ``revolutions``
     revolutions from φ_w = 0 (default: the full cycle), mm, +inf where not engaged.
 
@@ -309,7 +309,7 @@ def cycle_brute_force(design, sample: AsBuiltErrors, cycle: MeshCycle, options: 
         "space": (np.asarray(sample.space)[space] + kinematic).reshape(-1),
         "centre": centre.reshape(-1, 2),
     }
-    out = _exact_rows(d, rollers, rows, dataclasses.replace(options, masked=True), bool(np.any(e)), batch_size)
+    out = _exact_rows(d, rollers, rows, dataclasses.replace(model, masked=True), bool(np.any(e)), batch_size)
     return np.asarray(out).reshape(phi.shape + (2,))
 
 

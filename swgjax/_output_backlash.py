@@ -26,7 +26,8 @@ import numpy as np
 
 from ._backlash import tooth_backlash
 from ._geometry import geometry
-from ._options import Options
+from ._analytic_model import Analytic
+from ._model import refuse_keywords
 from ._units import CONTACT_TOL, integer
 from ._validate import is_concrete, validate_design
 
@@ -77,13 +78,13 @@ def cycle_grid(design, positions: int) -> np.ndarray:
     return -math.pi / 2 + pitch / positions * np.arange(positions * design.z_flex // 2)
 
 
-def output_backlash(design, options: Options = Options(), *, positions: int = 8, iterations: int = 8) -> OutputBacklash:
+def output_backlash(design, model: Analytic = Analytic(), *, positions: int = 8, iterations: int = 8, **given) -> OutputBacklash:
     """The no-load output backlash ψ₊, ψ₋ and B = ψ₊ + ψ₋ of ``design`` (module docstring).
 
     Args:
         design: a :class:`swgjax.Design`; a concrete one is validated first. Differentiable
             (``jax.grad``, ``jvp``) through the unrolled Newton solves.
-        options: the analytic method (positioning and metric) of the clearances.
+        model: the analytic method (positioning and metric) of the clearances.
         positions: N WG positions per FS pitch: the grid of :func:`cycle_grid` (N ≥ 8
             for a verdict).
         iterations: Newton steps per flank on j_s(ψ) = 0 (fixed; quadratic convergence
@@ -93,16 +94,19 @@ def output_backlash(design, options: Options = Options(), *, positions: int = 8,
         >>> b = swgjax.output_backlash(design)
         >>> b.total_arcmin, int(b.sharing_plus)
     """
+    refuse_keywords("output_backlash", given)
+    if not isinstance(model, Analytic):
+        raise TypeError(f"model={model!r} is invalid: allowed is a swgjax.Analytic (the output backlash moves every tooth over the cycle)")
     if is_concrete(design):
         validate_design(design)
     integer("iterations", iterations)
     phi = jnp.asarray(cycle_grid(design, positions))
-    unmasked = dataclasses.replace(options, masked=False)  # Newton needs the continuous extension
+    unmasked = dataclasses.replace(model, masked=False)  # Newton needs the continuous extension
     return _output_backlash(design, phi, unmasked, positions, iterations)
 
 
 @functools.partial(jax.jit, static_argnums=(2, 3, 4))
-def _output_backlash(design, phi, options: Options, positions: int, iterations: int) -> OutputBacklash:
+def _output_backlash(design, phi, options: Analytic, positions: int, iterations: int) -> OutputBacklash:
     r1 = geometry(design).r1
 
     def clearance(p, side, psi):

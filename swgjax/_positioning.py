@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._options import POSITIONINGS, Options
+from ._analytic_model import POSITIONINGS, Analytic
 from ._safe import safe_arcsin
 from ._wave_generator import displacement
 
@@ -97,7 +97,7 @@ def arc_length(design, rm, phi1, nodes: int, field: Field | None = None):
     return _integrate(f, field.origin, split, nodes) + _integrate(f, split, phi1, nodes)
 
 
-def _arclength_phi1(design, rm, phi, options: Options, field: Field):
+def _arclength_phi1(design, rm, phi, options: Analytic, field: Field):
     """φ_1 with A(φ_1) = r_m φ by fixed-iteration Newton; returns (φ_1, residual)."""
     v = field.at(phi).v
     speed = functools.partial(_speed, field, rm)
@@ -124,7 +124,7 @@ def _arclength_phi1(design, rm, phi, options: Options, field: Field):
     return phi1, jnp.abs(residual_fn(phi1))
 
 
-def position(design, rm, phi, options: Options = Options(), field: Field | None = None) -> Root:
+def position(design, rm, phi, options: Analytic = Analytic(), field: Field | None = None) -> Root:
     """Root point of the tooth at undeformed axis angle ``phi`` (rad, scalar) by the
     positioning of ``options.method`` (its Newton and quadrature settings for arc length).
 

@@ -147,13 +147,13 @@ def test_mirror_and_half_turn_of_the_rollers():
 @functools.lru_cache(maxsize=None)
 def _compiled(method):
     """jit of (φ, rollers, centre, root_offset, space_offset) ↦ tooth_backlash, per method."""
-    options = swgjax.Options(method)
+    options = swgjax.Analytic(method)
     return jax.jit(lambda p, r, c, e, z: swgjax.tooth_backlash(DESIGN, p, options, e, z, rollers=r, centre=c))
 
 
 @functools.lru_cache(maxsize=None)
 def _nominal(method):
-    options = swgjax.Options(method)
+    options = swgjax.Analytic(method)
     return jax.jit(lambda p, e, z: swgjax.tooth_backlash(DESIGN, p, options, e, z))
 
 
@@ -181,7 +181,7 @@ def test_against_the_numpy_reference(method):
 
 @pytest.mark.parametrize("rollers, centre", [(None, CENTRE), (ROLLERS, None)])
 def test_each_deviation_alone_against_the_reference(rollers, centre):
-    options = swgjax.Options("arclength:tip")
+    options = swgjax.Analytic("arclength:tip")
     f = jax.jit(lambda p: swgjax.tooth_backlash(DESIGN, p, options, rollers=rollers, centre=centre))
     for phi in ANGLES:
         want = ref.backlash(SEED, phi, "arclength:tip", np.zeros(4) if rollers is None else rollers, np.zeros(2) if centre is None else centre)
@@ -201,7 +201,7 @@ def test_zero_deviations_equal_the_nominal_gear(method):
 
 
 def test_default_path_is_the_backlash_of_the_design():
-    options = swgjax.Options("arclength")
+    options = swgjax.Analytic("arclength")
     b = swgjax.backlash(DESIGN, jnp.asarray(ANGLES), options)
     for k, phi in enumerate(ANGLES):
         t = _nominal("arclength:min")(phi, 0.0, 0.0)
@@ -233,7 +233,7 @@ LEAVES = ("deformation", "roller_angle", "addendum", "pressure_angle")
 def _packed(method, phi, as_built=True):
     """f(x, y): x = (Δ_1..4 rad, c_x, c_y mm, root_offset, space_offset rad), y = the design
     leaves ``LEAVES`` ↦ (j₊, j₋) at φ (nominal gear: x[:6] ignored)."""
-    options = swgjax.Options(method)
+    options = swgjax.Analytic(method)
 
     def f(x, y):
         d = swgjax.Design.unchecked(DESIGN, **dict(zip(LEAVES, y)))
@@ -284,7 +284,7 @@ def test_vmap_over_samples_equals_one_by_one():
     rng = np.random.default_rng(3)
     rollers = rng.normal(0, 3e-3, (3, 4))
     centre = rng.normal(0, 2e-3, (3, 2))
-    options = swgjax.Options("arclength:tip")
+    options = swgjax.Analytic("arclength:tip")
     batch = jax.jit(jax.vmap(lambda r, c: swgjax.tooth_backlash(DESIGN, 1.1, options, rollers=r, centre=c).j_plus))(rollers, centre)
     single = [float(_compiled("arclength:tip")(1.1, r, c, 0.0, 0.0).j_plus) for r, c in zip(rollers, centre)]
     # Round-off only: the clearance is a difference of positions on r ≈ 14 mm, whose ulp is

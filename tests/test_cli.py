@@ -58,13 +58,35 @@ def test_compare_design_file_and_method_names(capsys, tmp_path):
     assert list(payload["methods"]) == ["arclength:tip", "shen"]
     assert payload["design"]["wave_generator"] == "cosine"
     d = swgjax.load_design(path)
-    r = swgjax.backlash(d, options=swgjax.Options("shen", flank_samples=8))
+    r = swgjax.backlash(d, model=swgjax.Analytic("shen", flank_samples=8))
     np.testing.assert_allclose(payload["methods"]["shen"]["j_minus_mm"][:30], np.asarray(r.j_minus)[:30], atol=1e-15)
 
 
 def test_bad_method_is_a_clear_cli_error(capsys):
     assert main(["compare", "--method", "arclength:nope"]) == 2
     assert "method='arclength:nope' is invalid" in capsys.readouterr().err
+    assert main(["compare", "--method", "fem:centerline"]) == 2
+    assert "metric='centerline' is invalid: allowed are tip, min, softmin" in capsys.readouterr().err
+
+
+def test_compare_takes_the_fe_model_beside_the_analytic_ones(capsys, tmp_path):
+    out_json = tmp_path / "c.json"
+    assert main(["compare", "--method", "arclength", "--method", "fem", "--quiet", "--json", str(out_json)]) == 0
+    assert "fem: " in capsys.readouterr().out
+    payload = json.loads(out_json.read_text())
+    fe = swgjax.backlash(swgjax.seed_design(), model=swgjax.FE())
+    engaged = np.asarray(fe.engaged_plus)
+    got = np.array([np.nan if v is None else v for v in payload["methods"]["fem"]["j_plus_mm"]])
+    np.testing.assert_allclose(got[engaged], np.asarray(fe.j_plus)[engaged], rtol=0, atol=1e-15)
+    assert np.isnan(got[~engaged]).all()
+
+
+def test_compare_checks_the_fe_model_before_any_computation(capsys, tmp_path, monkeypatch):
+    path = tmp_path / "z102.toml"
+    swgjax.save_design(swgjax.design_from_dict({**swgjax.design_to_dict(swgjax.seed_design()), "z_flex": 102, "z_circular": 104}), path)
+    monkeypatch.setattr("swgjax._compare_cli.backlash", boom)
+    err = one_line_error(capsys, ["compare", "--design", str(path), "--method", "shen", "--method", "fem"])
+    assert "z_flex=102 is invalid for the FEM quarter model" in err
 
 
 def test_console_script_entry_point():

@@ -101,10 +101,10 @@ def test_generating_positions_touch_the_exact_envelope(seed, method):
 def test_fitted_modification_gives_the_backlash_within_the_fit_error(method, count, backlash, conservative, deformation):
     design = dataclasses.replace(swgjax.seed_design(), deformation=deformation)
     c = swgjax.conjugate_space(design, method=method, count=count, backlash=backlash, conservative=conservative)
-    positioning = swgjax.Options(method).positioning
+    positioning = swgjax.Analytic(method).positioning
     z = design.z_flex
     phi = np.concatenate([swgjax.tooth_angles(design), swgjax.tooth_angles(design)[:-1] + math.pi / z])
-    b = swgjax.backlash(c.design, phi, options=swgjax.Options(f"{positioning}:min", flank_samples=256))
+    b = swgjax.backlash(c.design, phi, model=swgjax.Analytic(f"{positioning}:min", flank_samples=256))
     j = np.stack([b.j_plus, b.j_minus])
     assert c.fit_error_max > 0
     assert np.nanmin(j) >= backlash - (0.0 if conservative else c.fit_error_max) - TOL

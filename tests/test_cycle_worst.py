@@ -18,7 +18,7 @@ import swgjax
 from swgjax._cycle_worst import space_terms
 from swgjax._design import Design
 
-OPTIONS = swgjax.Options()  # exact arc-length positioning, min metric
+OPTIONS = swgjax.Analytic()  # exact arc-length positioning, min metric
 TOOTH = ("root", "space")
 GLOBAL = ("deformation", "shift_flex")
 POSITIONS = 2
@@ -226,7 +226,7 @@ def test_softmin_gradient_by_reverse_and_forward_mode_against_central_difference
     """d softmin / d w0* through the coefficients (reverse over forward mode), arc-length
     positioning with the tip metric (cheap to compile)."""
     design = swgjax.Design(**DESIGNS["40/44"])
-    options = swgjax.Options("arclength:tip")
+    options = swgjax.Analytic("arclength:tip")
     cycle = swgjax.MeshCycle.of(design, 1)
     g = swgjax.geometry(design)
     rng = np.random.default_rng(0)
@@ -287,7 +287,7 @@ def test_runout_and_roller_errors_to_first_order_against_the_brute_force(name):
 def test_study_with_runout_and_rollers_reports_out_of_range_samples():
     design = swgjax.Design(**DESIGNS["40/42"])
     tol = swgjax.Tolerances(runout=0.002, rollers=math.radians(0.05), pitch_flex=0.001)
-    kw = dict(options=swgjax.Options("arclength:tip"), positions=1)
+    kw = dict(model=swgjax.Analytic("arclength:tip"), positions=1)
     a = swgjax.tolerance_study(design, tol, 24, linearize="all", **kw)
     b = swgjax.tolerance_study(design, tol, 24, linearize="per_tooth", **kw)
     assert np.all(a.valid) and np.max(np.abs(a.worst["cycle"] - b.worst["cycle"])) < 1e-4

@@ -48,7 +48,7 @@ count = 7          # two chunks of 4 rows, the last one padded
 seed = 3
 chunk_size = 4
 per_tooth = true
-[backlash]
+[model]
 method = "displacement:tip"
 """
 TOLERANCE = ["tolerance", "--samples", "6", "--sigma-w0", "0.002", "--sigma-pitch-flex", "0.002", "--method", "displacement:tip", "--out", "out"]

@@ -1,7 +1,8 @@
 """Every command line shown in README.md and docs/*.md runs as written.
 
 The ``swgjax ...`` lines of the sh/bash blocks are run in a fresh folder (with the
-repository's ``examples/`` beside them, as from the repository root) and must exit 0; the
+repository's ``examples/`` beside them, as from the repository root) and must exit 0, or
+the code their comment states (``# exits 1: ...``, e.g. a review that fails); the
 commands of a line ``swgjax ... & swgjax ...`` run at the same time (the processes of a
 multi-process run).
 ``make ...`` lines are the suite and CI themselves, and ``pip``/``python -m venv``/
@@ -28,8 +29,15 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "bench
 NOT_RUN = ("make ", "pip ", "python3 -m venv", "python -m pytest", ". .venv")
 
 
+def expected_exit(line: str) -> int:
+    """The exit code a documented line states in its comment (``# exits N: ...``), else 0."""
+    m = re.search(r" # exits (\d+)\b", line)
+    return int(m.group(1)) if m else 0
+
+
 def _lines(text: str):
-    """Command lines of the code blocks: continuations joined, comments and ``;`` split.
+    """Command lines of the code blocks: continuations joined, ``;`` split, each with the
+    comment that states its exit code (:func:`expected_exit`) kept and other comments dropped.
 
     Every line of a sh/bash block counts; of an untagged block, the lines that start like
     a command (an untagged block may also hold output or TOML).
@@ -38,12 +46,14 @@ def _lines(text: str):
         if lang not in ("", "sh", "bash", "console", "shell"):
             continue
         for line in block.replace("\\\n", " ").splitlines():
-            code = line.split(" #", 1)[0].strip()
+            code, _, comment = line.partition(" #")
+            code = code.strip()
+            status = expected_exit(" #" + comment)
             for part in re.split(r";|&&", code):
                 part = part.strip()
                 output = re.match(r"swgjax [\w-]+: ", part)  # a message a command printed
                 if part and not output and (lang or part.startswith(("swgjax ", "python benchmarks/"))):
-                    yield part
+                    yield part + (f" # exits {status}" if status else "")
 
 
 def _inline_benchmarks(text: str):
@@ -76,7 +86,8 @@ def workdir(tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.parametrize("doc,line", SWGJAX, ids=[f"{d}: {c[:60]}" for d, c in SWGJAX])
 def test_documented_command_runs(doc, line, workdir):
-    commands = [shlex.split(part) for part in line.split(" & ")]
+    status = expected_exit(line)
+    commands = [shlex.split(part) for part in line.split(" # ", 1)[0].split(" & ")]
     assert all(words[0] == "swgjax" for words in commands), f"{doc}: `{line}`: every command of the line must be swgjax"
     # the test run's compilation cache (tests/conftest.py), shared with the other tests
     cache = os.environ.get("SWGJAX_TEST_JAX_CACHE", str(workdir / ".cache"))
@@ -88,7 +99,7 @@ def test_documented_command_runs(doc, line, workdir):
     try:
         for p in procs:
             _, err = p.communicate(timeout=1200)
-            assert p.returncode == 0, f"{doc}: `{line}` exited {p.returncode}:\n{err[-3000:]}"
+            assert p.returncode == status, f"{doc}: `{line}` exited {p.returncode}:\n{err[-3000:]}"
     finally:
         for p in procs:
             if p.poll() is None:

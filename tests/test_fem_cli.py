@@ -21,7 +21,7 @@ def test_fem_command_json_and_inp(tmp_path, capsys):
     out = tmp_path / "fem.json"
     inp = tmp_path / "model.inp"
     out_dir = tmp_path / "out"
-    assert main(["fem", "--level", "coarse", "--json", str(out), "--inp", str(inp), "--out", str(out_dir)]) == 0
+    assert main(["fem", "--resolution", "coarse", "--json", str(out), "--inp", str(inp), "--out", str(out_dir)]) == 0
     text = capsys.readouterr()
     assert "rim von Mises: inner surface max" in text.out
     # progress on stderr, one "[swgjax fem] ... (t s)" line per step
@@ -48,7 +48,7 @@ def test_fem_command_json_and_inp(tmp_path, capsys):
 
 def test_fem_support_option(tmp_path, capsys):
     out = tmp_path / "fem.json"
-    assert main(["fem", "--level", "coarse", "--quiet", "--solve", "linear", "--support", "surface", "--json", str(out)]) == 0
+    assert main(["fem", "--resolution", "coarse", "--quiet", "--solve", "linear", "--support", "surface", "--json", str(out)]) == 0
     assert "linear FEM, surface support" in capsys.readouterr().out
     data = json.loads(out.read_text())
     assert data["support"] == "surface" and data["solver"]["linear"]["scale"] == 1.0
@@ -57,10 +57,10 @@ def test_fem_support_option(tmp_path, capsys):
 def test_fem_command_rejects_bad_design(tmp_path, capsys):
     path = tmp_path / "bad.toml"
     swgjax.save_design(swgjax.design_from_dict({**swgjax.design_to_dict(swgjax.seed_design()), "z_flex": 142, "z_circular": 144}), path)
-    assert main(["fem", "--design", str(path), "--level", "coarse", "--quiet"]) == 2
+    assert main(["fem", "--design", str(path), "--resolution", "coarse", "--quiet"]) == 2
     assert "z_flex=142" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        main(["fem", "--level", "huge"])
+        main(["fem", "--resolution", "huge"])
 
 
 def check_validate_outputs(out, figs, supports):
@@ -88,7 +88,7 @@ def check_validate_outputs(out, figs, supports):
 def test_validate_command(tmp_path, capsys):
     out = tmp_path / "v.json"
     figs = tmp_path / "figs"
-    assert main(["validate", "--level", "coarse", "--support", "rollers", "--quiet", "--json", str(out), "--out", str(figs)]) == 0
+    assert main(["validate", "--resolution", "coarse", "--support", "rollers", "--quiet", "--json", str(out), "--out", str(figs)]) == 0
     captured = capsys.readouterr()
     assert captured.err == ""  # --quiet
     text = captured.out
@@ -102,7 +102,7 @@ def test_validate_command(tmp_path, capsys):
 def test_validate_runs_both_support_models_of_a_roller_generator(tmp_path, capsys):
     out = tmp_path / "v.json"
     figs = tmp_path / "figs"
-    assert main(["validate", "--level", "coarse", "--quiet", "--json", str(out), "--out", str(figs)]) == 0
+    assert main(["validate", "--resolution", "coarse", "--quiet", "--json", str(out), "--out", str(figs)]) == 0
     text = capsys.readouterr().out
     assert text.count("HELD") == 6 and text.index("=== FEM model: rollers") < text.index("=== FEM model: surface")
     check_validate_outputs(out, figs, ["rollers", "surface"])
@@ -123,7 +123,7 @@ def test_study_supports():
     "extra, phrase",
     [
         *PATH_ERRORS,
-        (["--steps", "0"], "--steps=0 is invalid"),
+        (["--load-steps", "0"], "--load-steps=0 is invalid"),
         (["--rim", "3"], "resolution.rim=3 is invalid"),
         (["--E", "-1"], "E=-1.0 is invalid"),
     ],
@@ -132,7 +132,7 @@ def test_path_and_argument_errors_come_before_the_mesh(capsys, tmp_path, monkeyp
     monkeypatch.chdir(tmp_path)
     for name in ("build_mesh", "run_study", "solve_linear", "solve_nonlinear"):
         monkeypatch.setattr(fem_cli, name, boom)
-    assert phrase in one_line_error(capsys, [command, "--level", "coarse", *extra])
+    assert phrase in one_line_error(capsys, [command, "--resolution", "coarse", *extra])
 
 
 def test_rollers_on_a_cam_is_refused_before_the_mesh(capsys, tmp_path, monkeypatch):

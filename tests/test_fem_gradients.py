@@ -1,4 +1,4 @@
-"""Gradients of the FE backlash (``fem.backlash``, adjoint method) against central finite
+"""Gradients of the FE backlash (``swgjax.backlash`` with ``swgjax.FE``, adjoint method) against central finite
 differences of the FE itself, forward against reverse mode, jit against eager.
 
 Coarse mesh (the adjoint is exact for any mesh: the mesh only sets the cost). The FE
@@ -35,16 +35,16 @@ CASES = {
 
 
 def options(nonlinear, **kw):
-    return fem.Options(resolution="coarse", nonlinear=nonlinear, masked=False, **kw)
+    return swgjax.FE(resolution="coarse", nonlinear=nonlinear, masked=False, **kw)
 
 
 def stacked(design, o, engaged):
-    b = fem.backlash(design, o)
+    b = swgjax.backlash(design, model=o)
     return jnp.concatenate([jnp.atleast_1d(getattr(b, f))[engaged[f]] for f in FIELDS])
 
 
 def engaged_mask(design, o):
-    b = fem.backlash(design, o)
+    b = swgjax.backlash(design, model=o)
     both = np.asarray(b.engaged)
     return {f: np.asarray(b.engaged_plus if f == "j_plus" else b.engaged_minus if f == "j_minus" else both) for f in FIELDS}
 
@@ -82,7 +82,7 @@ def test_reverse_mode_equals_forward_mode_and_jit_equals_eager(nonlinear):
     weights = jnp.asarray(np.random.default_rng(0).normal(size=len(swgjax.tooth_angles(design))))
 
     def scalar(d):
-        b = fem.backlash(d, o)
+        b = swgjax.backlash(d, model=o)
         return jnp.sum(weights * (b.j_plus + b.j_minus)) + jnp.sum(weights * b.v) + jnp.sum(b.mu)
 
     grad = jax.grad(scalar)(design)
@@ -100,50 +100,49 @@ def test_reverse_mode_equals_forward_mode_and_jit_equals_eager(nonlinear):
 def test_gradient_of_masked_clearances_is_finite():
     """NaN where not engaged is a constant: a masked sum has a finite gradient."""
     design = CASES["seed"]
-    o = fem.Options(resolution="coarse")
+    o = swgjax.FE(resolution="coarse")
 
     def masked(d):
-        b = fem.backlash(d, o)
+        b = swgjax.backlash(d, model=o)
         return jnp.sum(jnp.where(b.engaged_plus, b.j_plus, 0.0))
 
     g = jax.grad(masked)(design)
     assert all(np.isfinite(float(getattr(g, n))) for n in swgjax.REAL_FIELDS)
-    assert np.isnan(np.asarray(fem.backlash(design, o).j_plus)).any()  # the quarter has disengaged teeth
+    assert np.isnan(np.asarray(swgjax.backlash(design, model=o).j_plus)).any()  # the quarter has disengaged teeth
 
 
 def test_fe_backlash_equals_the_study_path():
-    """``fem.backlash`` (moved mesh, adjoint-ready solve) = build_mesh + solve + tooth_results."""
+    """``swgjax.backlash`` with ``swgjax.FE`` (moved mesh, adjoint-ready solve) = build_mesh + solve + tooth_results."""
     design = CASES["two_roller_m05"]
-    b = fem.backlash(design, fem.Options(resolution="coarse"))
+    b = swgjax.backlash(design, model=swgjax.FE(resolution="coarse"))
     mesh = fem.build_mesh(design, fem.LEVELS["coarse"])
     sol = fem.solve_nonlinear(mesh, design)
     r = fem.tooth_results(mesh, design, sol.u)
-    assert np.isclose(float(b.scale), sol.scale, rtol=1e-12)
     np.testing.assert_allclose(np.asarray(b.j_plus), r.j_plus_min, rtol=0, atol=1e-12)
     np.testing.assert_allclose(np.asarray(b.v), r.v, rtol=0, atol=1e-13)
-    assert float(b.residual) <= 1e-10
+    assert np.all(np.asarray(b.residual) <= 1e-10) and np.ptp(np.asarray(b.residual)) == 0  # one solve's residual per tooth
 
 
 def test_invalid_settings_and_designs_get_one_line_errors():
     with pytest.raises(ValueError, match=r"^metric='centre' is invalid: allowed are tip, min, softmin$"):
-        fem.Options(metric="centre")
+        swgjax.FE(metric="centre")
     with pytest.raises(ValueError, match=r"^resolution='medium' is invalid"):
-        fem.Options(resolution="medium")
+        swgjax.FE(resolution="medium")
     with pytest.raises(ValueError, match=r"^support='rollers' is invalid for wave_generator='cosine'"):
-        fem.backlash(CASES["cosine_z60"], fem.Options(resolution="coarse", support="rollers"))
+        swgjax.backlash(CASES["cosine_z60"], model=swgjax.FE(resolution="coarse", support="rollers"))
     with pytest.raises(ValueError, match=r"^z_flex=142 is invalid for the FEM quarter model"):
-        fem.backlash(swgjax.Design(**dict(DESIGNS["seed"], z_flex=142, z_circular=144)), fem.Options(resolution="coarse"))
+        swgjax.backlash(swgjax.Design(**dict(DESIGNS["seed"], z_flex=142, z_circular=144)), model=swgjax.FE(resolution="coarse"))
 
 
 def test_newton_failure_is_never_hidden():
     """Concrete: ConvergenceError; under grad it reaches JAX's runtime from the host, and
     ``fem.convergence_errors`` turns it back into a ConvergenceError with the history."""
-    design, o = CASES["seed"], fem.Options(resolution="coarse", max_iterations=1)
+    design, o = CASES["seed"], swgjax.FE(resolution="coarse", max_iterations=1)
     with pytest.raises(fem.ConvergenceError, match=r"^Newton did not reach the relative residual 1\.0e-10 in 1 iterations"):
-        fem.backlash(design, o)
+        swgjax.backlash(design, model=o)
     with pytest.raises(fem.ConvergenceError, match=r"^FE: Newton did not reach .*\n  load 0\.500 iteration  0"):
         with fem.convergence_errors("FE: "):
-            jax.grad(lambda d: fem.backlash(d, o).j_plus[3])(design)
+            jax.grad(lambda d: swgjax.backlash(d, model=o).j_plus[3])(design)
 
 
 def test_modification_coefficients_forward_mode_matches_central_differences():

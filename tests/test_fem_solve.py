@@ -262,8 +262,8 @@ def test_post_processing_of_undeformed_mesh_matches_rigid_analytic_teeth():
     for level in ("coarse", "default"):
         mesh = build_mesh(SEED, LEVELS[level])
         r = tooth_results(mesh, SEED, np.zeros_like(mesh.nodes))
-        tip = swgjax.backlash(rigid, mesh.phi, options=swgjax.Options("linear:tip"))
-        mn = swgjax.backlash(rigid, mesh.phi, options=swgjax.Options("linear:min", flank_samples=64))
+        tip = swgjax.backlash(rigid, mesh.phi, model=swgjax.Analytic("linear:tip"))
+        mn = swgjax.backlash(rigid, mesh.phi, model=swgjax.Analytic("linear:min", flank_samples=64))
         np.testing.assert_allclose(r.j_plus, np.asarray(tip.j_plus), atol=1e-9)
         np.testing.assert_allclose(r.j_minus, np.asarray(tip.j_minus), atol=1e-9)
         errors.append(max(np.nanmax(np.abs(r.j_plus_min - np.asarray(mn.j_plus))),

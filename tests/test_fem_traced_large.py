@@ -31,16 +31,16 @@ SCRIPT = textwrap.dedent(
     from swgjax import fem
 
     rim, height, tooth, space, check_fd = map(int, sys.argv[1:6])
-    options = fem.Options(resolution=fem.Resolution(rim, height, tooth, space), nonlinear=True, masked=False)
+    options = swgjax.FE(resolution=fem.Resolution(rim, height, tooth, space), nonlinear=True, masked=False)
     seed = swgjax.seed_design()
-    engaged = np.asarray(fem.backlash(seed, options).engaged_plus)
+    engaged = np.asarray(swgjax.backlash(seed, model=options).engaged_plus)
 
     def f(d):
-        b = fem.backlash(d, options)
+        b = swgjax.backlash(d, model=options)
         return jnp.sum(jnp.where(jnp.asarray(engaged), b.j_plus, 0.0) ** 2), (b.j_plus, b.residual)
 
     def concrete(d):
-        b = fem.backlash(d, options)
+        b = swgjax.backlash(d, model=options)
         return float(jnp.sum(jnp.where(engaged, b.j_plus, 0.0) ** 2)), np.asarray(b.j_plus), float(b.residual)
 
     t = time.perf_counter()

@@ -97,8 +97,8 @@ def test_study_figures(pure):
 
 def test_optimization_figure(pure):
     config = config_from_dict({})
-    result = optimize(config.space, Objective(options=swgjax.Options("arclength:tip", masked=False)), Settings(steps=3), progress=None)
-    quick = swgjax.Options("arclength:min", flank_samples=32)
+    result = optimize(config.space, Objective(model=swgjax.Analytic("arclength:tip", masked=False)), Settings(steps=3), progress=None)
+    quick = swgjax.Analytic("arclength:min", flank_samples=32)
     fig = pure(optimization_figure, result, verify(result.initial_design, quick), verify(result.design, quick))
     assert_labelled(fig)
     assert_own_scales(fig)
@@ -134,7 +134,7 @@ def test_pareto_figure(pure, grid_sweep):
 
 def test_tolerance_figure(pure):
     tol = swgjax.Tolerances(w0=0.002, pitch_circular=0.002)
-    r = swgjax.tolerance_study(swgjax.seed_design(), tol, 16, options=swgjax.Options("linear:tip"), positions=1)
+    r = swgjax.tolerance_study(swgjax.seed_design(), tol, 16, model=swgjax.Analytic("linear:tip"), positions=1)
     fig = pure(tolerance_figure, r)
     assert_labelled(fig)
     assert_one_legend(fig)

@@ -21,7 +21,7 @@ def _distribution(method, phi=None, **kw):
 
     def f(x):
         d = dataclasses.replace(base, **dict(zip(VARIABLES, x)))
-        r = swgjax.backlash(d, phi, **kw, options=swgjax.Options(method))
+        r = swgjax.backlash(d, phi, **kw, model=swgjax.Analytic(method))
         return jnp.concatenate([jnp.where(r.engaged_plus, r.j_plus, 0.0), jnp.where(r.engaged_minus, r.j_minus, 0.0)])
 
     x0 = jnp.asarray([getattr(base, v) for v in VARIABLES])
@@ -72,7 +72,7 @@ def test_implicit_gradient_equals_unrolled():
 
         def phi1(x):
             d = dataclasses.replace(base, **dict(zip(names, x)))
-            return swgjax.backlash(d, options=swgjax.Options("arclength:tip", implicit=implicit, newton_iterations=8)).phi1
+            return swgjax.backlash(d, model=swgjax.Analytic("arclength:tip", implicit=implicit, newton_iterations=8)).phi1
 
         jacobians.append(jax.jit(jax.jacrev(phi1))(x0))
     assert float(jnp.max(jnp.abs(jacobians[0]))) > 1e-3
@@ -84,7 +84,7 @@ def test_implicit_gradient_equals_ift_formula():
     d = swgjax.seed_design()
     g = swgjax.geometry(d)
     phi = 0.7
-    r = swgjax.backlash(d, jnp.asarray([phi]), options=swgjax.Options("arclength:tip"))
+    r = swgjax.backlash(d, jnp.asarray([phi]), model=swgjax.Analytic("arclength:tip"))
     phi1 = r.phi1[0]
 
     def residual(w0s, p1):
@@ -92,7 +92,7 @@ def test_implicit_gradient_equals_ift_formula():
         return swgjax.arc_length(dd, g.rm, p1, 24) - g.rm * phi
 
     da_dw, da_dphi = jax.jit(jax.grad(residual, argnums=(0, 1)))(1.0, phi1)
-    grad = jax.jit(jax.grad(lambda w: swgjax.backlash(dataclasses.replace(d, deformation=w), jnp.asarray([phi]), options=swgjax.Options("arclength:tip")).phi1[0]))(1.0)
+    grad = jax.jit(jax.grad(lambda w: swgjax.backlash(dataclasses.replace(d, deformation=w), jnp.asarray([phi]), model=swgjax.Analytic("arclength:tip")).phi1[0]))(1.0)
     assert float(grad) == pytest.approx(float(-da_dw / da_dphi), rel=1e-10)
 
 
@@ -102,14 +102,14 @@ def test_implicit_gradient_equals_ift_formula():
 )
 def test_gradients_finite_at_special_angles(method):
     d = swgjax.seed_design()
-    r = swgjax.backlash(d, options=swgjax.Options(method))
+    r = swgjax.backlash(d, model=swgjax.Analytic(method))
     first_out = int(np.argmin(np.asarray(r.engaged)))  # first non-engaged tooth
     pitch = 2 * math.pi / d.z_flex
     boundary = float(r.phi[first_out - 1])
     special = jnp.asarray([0.0, d.roller_angle, boundary, boundary + 0.3 * pitch, boundary + 1e-9, math.pi / 2])
 
     def total(design, phi):
-        res = swgjax.backlash(design, phi, options=swgjax.Options(method))
+        res = swgjax.backlash(design, phi, model=swgjax.Analytic(method))
         return jnp.sum(jnp.where(res.engaged_plus, res.j_plus, 0.0) + jnp.where(res.engaged_minus, res.j_minus, 0.0))
 
     # one compiled program per gradient (an eager grad compiles the linearized and the
@@ -119,14 +119,14 @@ def test_gradients_finite_at_special_angles(method):
         assert np.all(np.isfinite(np.asarray(leaf)))
     assert np.all(np.isfinite(g_phi))
     # per-tooth gradient w.r.t. φ itself at φ = 0 (where |φ| and sign(φ) appear)
-    dj = jax.jit(jax.grad(lambda p: swgjax.backlash(d, jnp.asarray(p)[None], options=swgjax.Options(method)).j_plus[0]))(0.0)
+    dj = jax.jit(jax.grad(lambda p: swgjax.backlash(d, jnp.asarray(p)[None], model=swgjax.Analytic(method)).j_plus[0]))(0.0)
     assert np.isfinite(float(dj)) and abs(float(dj)) > 0
 
 
 def test_jvp_matches_central_difference_in_phi():
     """The tooth-angle derivative, including φ = 0 and φ = ±β."""
     d = swgjax.seed_design()
-    f = jax.jit(lambda x: swgjax.backlash(d, jnp.asarray(x)[None], options=swgjax.Options("arclength")).j_minus[0])
+    f = jax.jit(lambda x: swgjax.backlash(d, jnp.asarray(x)[None], model=swgjax.Analytic("arclength")).j_minus[0])
     grad = jax.jit(jax.grad(f))
     for p in [0.0, d.roller_angle, -d.roller_angle, 0.3]:
         g = float(grad(p))
@@ -138,16 +138,16 @@ def test_jvp_matches_central_difference_in_phi():
 @pytest.mark.parametrize("design_name", ["cosine", pytest.param("m05_shifted_25deg", marks=pytest.mark.slow)])
 def test_jit_and_vmap_equal_eager(design_name):
     d = swgjax.Design(**DESIGNS[design_name])
-    eager = swgjax.backlash(d, options=swgjax.Options("arclength"))
-    jitted = jax.jit(lambda design: swgjax.backlash(design, options=swgjax.Options("arclength")))(d)
+    eager = swgjax.backlash(d, model=swgjax.Analytic("arclength"))
+    jitted = jax.jit(lambda design: swgjax.backlash(design, model=swgjax.Analytic("arclength")))(d)
     for a, b in zip(eager, jitted):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     # vmap over φ
-    per_phi = jax.vmap(lambda p: swgjax.backlash(d, p, options=swgjax.Options("arclength")))(eager.phi)
+    per_phi = jax.vmap(lambda p: swgjax.backlash(d, p, model=swgjax.Analytic("arclength")))(eager.phi)
     np.testing.assert_allclose(per_phi.j_plus, eager.j_plus, rtol=0, atol=1e-13)
     # vmap over designs
     w0 = jnp.asarray([0.9, d.deformation, 1.1])
-    batched = jax.vmap(lambda w: swgjax.backlash(dataclasses.replace(d, deformation=w), options=swgjax.Options("arclength")))(w0)
+    batched = jax.vmap(lambda w: swgjax.backlash(dataclasses.replace(d, deformation=w), model=swgjax.Analytic("arclength")))(w0)
     np.testing.assert_allclose(batched.j_plus[1], eager.j_plus, rtol=0, atol=1e-13)
-    single = swgjax.backlash(dataclasses.replace(d, deformation=1.1), options=swgjax.Options("arclength"))
+    single = swgjax.backlash(dataclasses.replace(d, deformation=1.1), model=swgjax.Analytic("arclength"))
     np.testing.assert_allclose(batched.j_minus[2], single.j_minus, rtol=0, atol=1e-13)

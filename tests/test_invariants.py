@@ -75,7 +75,7 @@ def test_fields_are_pi_periodic_and_mirror_symmetric():
 def test_mirror_swaps_flanks(method):
     d = swgjax.seed_design()
     phi = jnp.asarray(swgjax.tooth_angles(d))[:31]
-    a, b = swgjax.backlash(d, phi, options=swgjax.Options(method)), swgjax.backlash(d, -phi, options=swgjax.Options(method))
+    a, b = swgjax.backlash(d, phi, model=swgjax.Analytic(method)), swgjax.backlash(d, -phi, model=swgjax.Analytic(method))
     np.testing.assert_allclose(a.j_plus, b.j_minus, atol=1e-13)
     np.testing.assert_allclose(a.j_minus, b.j_plus, atol=1e-13)
     np.testing.assert_allclose(a.phi1, -b.phi1, atol=1e-15)
@@ -98,7 +98,7 @@ def test_positionings_agree_to_second_order_in_w0():
     for w0s in [0.02, 0.01, 0.005]:
         d = _design(deformation=w0s)
         phi = jnp.asarray(swgjax.tooth_angles(d))
-        roots = [swgjax.backlash(d, phi, options=swgjax.Options(f"{p}:tip")) for p in ("linear", "displacement", "arclength")]
+        roots = [swgjax.backlash(d, phi, model=swgjax.Analytic(f"{p}:tip")) for p in ("linear", "displacement", "arclength")]
         spread_phi1 = max(float(jnp.max(jnp.abs(r.phi1 - roots[0].phi1))) for r in roots)
         spread_j = max(float(jnp.nanmax(jnp.abs(r.j_plus - roots[0].j_plus))) for r in roots)
         spreads.append((spread_phi1, spread_j))
@@ -115,14 +115,14 @@ def test_arclength_asymmetry_is_reported_not_hidden():
     assert excess * 1e3 == pytest.approx(5.22, abs=0.005)
     r = swgjax.backlash(d, jnp.asarray([math.pi / 2]))
     assert float(r.phi1[0]) - math.pi / 2 == pytest.approx(-3.9e-4, abs=0.01e-4)
-    lagrangian = swgjax.backlash(d, jnp.asarray([math.pi / 2]), options=swgjax.Options("displacement"))
+    lagrangian = swgjax.backlash(d, jnp.asarray([math.pi / 2]), model=swgjax.Analytic("displacement"))
     assert float(lagrangian.phi1[0]) == pytest.approx(math.pi / 2, abs=1e-15)
 
 
 def test_undeformed_reduces_to_rotation_and_zero_play_at_pitch_point():
     """With w0 → 0, every tooth mirrors the φ = 0 tooth: the undeformed mesh is a rotation."""
     d = _design(deformation=1e-9)
-    r = swgjax.backlash(d, options=swgjax.Options("arclength:tip"))
+    r = swgjax.backlash(d, model=swgjax.Analytic("arclength:tip"))
     np.testing.assert_allclose(r.phi1, r.phi, atol=1e-10)
     rel = np.asarray(r.j_plus + r.j_minus)
     np.testing.assert_allclose(rel, rel[0], atol=1e-8)  # total play is the same for all teeth
@@ -131,7 +131,7 @@ def test_undeformed_reduces_to_rotation_and_zero_play_at_pitch_point():
 @pytest.mark.parametrize("design_name", list(DESIGNS))
 def test_newton_residual_is_machine_precision(design_name):
     d = swgjax.Design(**DESIGNS[design_name])
-    r = swgjax.backlash(d, jnp.linspace(-math.pi / 2, math.pi / 2, 61), options=swgjax.Options("arclength:tip"))
+    r = swgjax.backlash(d, jnp.linspace(-math.pi / 2, math.pi / 2, 61), model=swgjax.Analytic("arclength:tip"))
     assert float(jnp.max(r.residual)) <= 1e-12
 
 

@@ -34,8 +34,8 @@ def test_zero_coefficients_give_the_involute():
     exact 0 offset, and agree to round-off (XLA fuses the longer program differently)."""
     zero = dataclasses.replace(SEED, flex_modification=np.zeros(6), circular_modification=np.zeros(4))
     for method in ("arclength", "displacement", "ivanov", "shen"):
-        a = swgjax.backlash(SEED, options=swgjax.Options(method))
-        b = swgjax.backlash(zero, options=swgjax.Options(method))
+        a = swgjax.backlash(SEED, model=swgjax.Analytic(method))
+        b = swgjax.backlash(zero, model=swgjax.Analytic(method))
         for side in ("plus", "minus"):
             np.testing.assert_array_equal(np.asarray(getattr(a, f"engaged_{side}")), np.asarray(getattr(b, f"engaged_{side}")))
             np.testing.assert_allclose(np.asarray(getattr(a, f"j_{side}")), np.asarray(getattr(b, f"j_{side}")), rtol=0, atol=1e-14, equal_nan=True)
@@ -47,8 +47,8 @@ def test_uniform_cs_offset_adds_to_every_clearance(method):
     g_s = s r (φ_b + s(η_2 + a/r) − θ) = g_s + a at every point: every metric gains a."""
     a = 0.003
     wide = dataclasses.replace(SEED, circular_modification=np.full(7, a))
-    opts = swgjax.Options(method)
-    base, mod = swgjax.backlash(SEED, options=opts), swgjax.backlash(wide, options=opts)
+    opts = swgjax.Analytic(method)
+    base, mod = swgjax.backlash(SEED, model=opts), swgjax.backlash(wide, model=opts)
     for side in ("plus", "minus"):
         e = np.asarray(getattr(base, f"engaged_{side}"))
         assert e.sum() >= 20
@@ -68,9 +68,9 @@ MODIFIED = {
 def test_modified_pipeline_matches_reference(name, method, tol):
     params = MODIFIED[name]
     design = swgjax.Design(**params)
-    res = swgjax.backlash(design, options=swgjax.Options(method))
+    res = swgjax.backlash(design, model=swgjax.Analytic(method))
     ref = reference_backlash(params, np.asarray(res.phi), method, n_samples=801)
-    unmodified = swgjax.backlash(swgjax.Design(**DESIGNS["seed" if name == "seed_both" else "m05_shifted_25deg"]), options=swgjax.Options(method))
+    unmodified = swgjax.backlash(swgjax.Design(**DESIGNS["seed" if name == "seed_both" else "m05_shifted_25deg"]), model=swgjax.Analytic(method))
     clear = np.abs(np.asarray(res.overlap)) > 1e-9
     for side in ("plus", "minus"):
         engaged = np.asarray(getattr(res, f"engaged_{side}"))
@@ -93,7 +93,7 @@ def _clearances(method, names):
             k = np.asarray(getattr(base, n)).shape[-1]
             parts[n] = x[start : start + k]
             start += k
-        r = swgjax.backlash(swgjax.Design.unchecked(base, **parts), options=swgjax.Options(method))
+        r = swgjax.backlash(swgjax.Design.unchecked(base, **parts), model=swgjax.Analytic(method))
         return jnp.concatenate([jnp.where(r.engaged_plus, r.j_plus, 0.0), jnp.where(r.engaged_minus, r.j_minus, 0.0)])
 
     x0 = jnp.concatenate([jnp.asarray(getattr(base, n)) for n in names])
@@ -108,7 +108,7 @@ def test_coefficient_gradients_match_central_differences_forward_and_reverse(met
     assert np.all(np.isfinite(forward))
     np.testing.assert_allclose(reverse, forward, rtol=1e-9, atol=1e-13)
     h = 1e-7  # mm; softmin's τ = 1e-4 mm makes larger steps truncate by (h/τ)²
-    whole_flank = swgjax.Options(method).metric in ("min", "softmin")
+    whole_flank = swgjax.Analytic(method).metric in ("min", "softmin")
     for k in range(x0.size):
         e = jnp.zeros_like(x0).at[k].set(h)
         fd = np.asarray((f(x0 + e) - f(x0 - e)) / (2 * h))
@@ -122,14 +122,14 @@ def test_coefficient_gradients_match_central_differences_forward_and_reverse(met
 
 def test_batched_modifications_under_vmap_equal_one_by_one():
     batch = np.stack([CIRCULAR * s for s in (0.0, 0.5, 1.0, -1.0)])
-    opts = swgjax.Options("arclength")
+    opts = swgjax.Analytic("arclength")
 
     def j(c):
-        return swgjax.backlash(swgjax.Design.unchecked(SEED, circular_modification=c), options=opts).j_plus
+        return swgjax.backlash(swgjax.Design.unchecked(SEED, circular_modification=c), model=opts).j_plus
 
     together = np.asarray(jax.jit(jax.vmap(j))(batch))
     for row, c in zip(together, batch):
-        np.testing.assert_allclose(row, np.asarray(swgjax.backlash(dataclasses.replace(SEED, circular_modification=c), options=opts).j_plus), rtol=0, atol=1e-12, equal_nan=True)
+        np.testing.assert_allclose(row, np.asarray(swgjax.backlash(dataclasses.replace(SEED, circular_modification=c), model=opts).j_plus), rtol=0, atol=1e-12, equal_nan=True)
 
 
 @pytest.mark.parametrize(
@@ -187,17 +187,17 @@ def test_design_file_round_trip_with_modifications(tmp_path):
 
 def test_sweep_and_tolerance_carry_the_base_modification():
     base = swgjax.Design(**MODIFIED["seed_both"])
-    opts = swgjax.Options("arclength")
+    opts = swgjax.Analytic("arclength")
     w = np.array([0.95, 1.0])
-    res = swgjax.sweep({"deformation": w}, base=base, options=opts, per_tooth=True)
+    res = swgjax.sweep({"deformation": w}, base=base, model=opts, per_tooth=True)
     for i, w0 in enumerate(w):
-        one = swgjax.backlash(dataclasses.replace(base, deformation=float(w0)), res.phi, options=opts)
+        one = swgjax.backlash(dataclasses.replace(base, deformation=float(w0)), res.phi, model=opts)
         np.testing.assert_allclose(res.per_tooth["j_plus"][i], np.asarray(one.j_plus), rtol=0, atol=1e-12, equal_nan=True)
-    study = swgjax.tolerance_study(base, swgjax.Tolerances(w0=0.0004), samples=4, options=opts, positions=1)
-    nominal = swgjax.backlash(base, swgjax.tooth_angles(base), options=opts)
+    study = swgjax.tolerance_study(base, swgjax.Tolerances(w0=0.0004), samples=4, model=opts, positions=1)
+    nominal = swgjax.backlash(base, swgjax.tooth_angles(base), model=opts)
     q = base.z_flex // 4 + 1
     np.testing.assert_allclose(study.nominal["j_plus"][:q], np.asarray(nominal.j_plus), rtol=0, atol=1e-12, equal_nan=True)
-    grid = swgjax.backlash(base, study.cycle.local_angles(), options=opts)
+    grid = swgjax.backlash(base, study.cycle.local_angles(), model=opts)
     assert study.nominal["cycle"] == pytest.approx(float(np.nanmin(np.stack([grid.j_plus, grid.j_minus]))), abs=1e-12)
 
 

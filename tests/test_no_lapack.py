@@ -25,7 +25,7 @@ def lapack_calls(lowered) -> list[str]:
 
 
 def fe_scalar(design):
-    b = fem.backlash(design, fem.Options(resolution="coarse", nonlinear=True, masked=False))
+    b = swgjax.backlash(design, model=swgjax.FE(resolution="coarse", nonlinear=True, masked=False))
     return jnp.sum(b.j_plus**2)
 
 
@@ -44,7 +44,7 @@ def test_the_check_sees_a_lapack_call():  # the check above can fail
 
 
 def test_as_built_programs_call_no_lapack():
-    options = swgjax.Options("arclength:min")
+    options = swgjax.Analytic("arclength:min")
 
     def j(rollers, centre):
         return swgjax.tooth_backlash(SEED, 1.1, options, rollers=rollers, centre=centre).j_plus

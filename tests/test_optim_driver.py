@@ -124,7 +124,7 @@ def test_same_config_and_seed_give_the_same_result():
 
 
 def test_adam_decreases_the_objective():
-    tip = Objective(options=swgjax.Options("arclength:tip", masked=False))  # cheaper to compile; the driver is the subject here
+    tip = Objective(model=swgjax.Analytic("arclength:tip", masked=False))  # cheaper to compile; the driver is the subject here
     r = optimize(CONFIG.space, tip, Settings(name="adam", steps=50, learning_rate=0.05))
     assert r.objective < r.initial_objective / 10 and r.steps == 50 and r.reason == "max steps"
 
@@ -168,7 +168,7 @@ def test_cli_bad_config_is_a_clear_error(tmp_path, capsys):
     assert "[variables]['addendum']=(1.2, 0.5) is empty: allowed is low < high" in capsys.readouterr().err
     study.write_text("[objective]\nmethod = 'arclength:tip'\n")
     assert main(["optimize", "--config", str(study)]) == 2
-    assert "[objective]: method moved to the [backlash] table" in capsys.readouterr().err
+    assert "[objective]: method moved to the [model] table" in capsys.readouterr().err
 
 
 def test_cli_checks_paths_before_computing_and_names_renamed_flags(tmp_path, capsys):

@@ -1,7 +1,8 @@
-"""optim FE stage (fidelity = "fem"): the gradient of the FE objective against finite
+"""optim FE stage ([model] kind = "fem"): the gradient of the FE objective against finite
 differences, descent from the analytic optimum, Newton failures, config and CLI errors,
 the JSON stages. Coarse mesh and few steps throughout."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -9,11 +10,13 @@ import pytest
 
 import optim
 import swgjax
+from cli_helpers import parser_error
 from optim import config_from_dict
-from swgjax._cli import main
+from swgjax._cli import build_parser, main
 
 CONFIG = config_from_dict({})
-COARSE = optim.fe_options(CONFIG.objective.options, resolution="coarse")
+COARSE = swgjax.FE(metric="softmin", tau=CONFIG.objective.model.tau, resolution="coarse", masked=False)
+FE_OBJECTIVE = dataclasses.replace(CONFIG.objective, model=COARSE)
 X = np.array([0.9268780791481823, 0.6981317007960459 - 1e-3, 0.8342211380866551, 0.357461082284455])
 """Near the analytic optimum of the default study (β just off its upper bound 40°), rad."""
 
@@ -22,8 +25,8 @@ X = np.array([0.9268780791481823, 0.6981317007960459 - 1e-3, 0.8342211380866551,
 def test_fe_objective_gradient_matches_central_differences():
     # 5-point central differences in u (h = 1e-3); the Newton tolerance (1e-10 relative
     # residual) keeps the value noise far below 1e-5 of the differences.
-    fun, data = optim.Loss(CONFIG.objective, COARSE), optim.as_data(CONFIG.space)
-    optim.fe_teeth(CONFIG.space.design(X), COARSE)  # eager first: meshes the topology
+    fun, data = optim.Loss(FE_OBJECTIVE), optim.as_data(CONFIG.space)
+    optim.teeth(CONFIG.space.design(X), COARSE)  # eager first: meshes the topology
     u = CONFIG.space.from_box(X)
     value, grad, _ = optim.evaluate(fun, u[None], data)
     assert np.isfinite(value[0])
@@ -40,15 +43,19 @@ def test_fe_objective_gradient_matches_central_differences():
 @pytest.mark.slow
 def test_cli_fe_stage_descends_from_the_analytic_optimum_and_reports_the_stages(tmp_path, capsys):
     study = tmp_path / "study.toml"
-    study.write_text('[optimizer]\nsteps = 20\n\n[fem]\nresolution = "coarse"\nfinal_resolution = "coarse"\nsteps = 4\n')
+    study.write_text(
+        '[model]\nkind = "fem"\nmetric = "softmin"\nresolution = "coarse"\n\n[optimizer]\nsteps = 20\n\n'
+        '[fe_stage]\ncheck_resolution = "coarse"\nsteps = 4\n'
+    )
     js, out = tmp_path / "run.json", tmp_path / "best.toml"
-    assert main(["optimize", "--config", str(study), "--fidelity", "fem", "--json", str(js), "--output", str(out)]) == 0
+    assert main(["optimize", "--config", str(study), "--json", str(js), "--output", str(out)]) == 0
     captured = capsys.readouterr()
     assert "worst clearance" in captured.err and "final FE check" in captured.out
     payload = json.loads(js.read_text())
     assert {"initial", "final", "history", "stages"} == set(payload)
     analytic, fem = payload["stages"]
     assert (analytic["name"], fem["name"]) == ("analytic", "fem") and "coarse mesh, softmin" in fem["model"]
+    assert analytic["model"] == "arclength:softmin"  # the analytic counterpart of the FE model
     assert fem["initial"]["design"] == analytic["final"]["design"]  # the FE stage starts at the analytic optimum
     assert fem["final"]["objective"] < fem["initial"]["objective"]  # and lowers the FE objective
     assert len(fem["history"]["objective"]) == fem["steps"] <= 4
@@ -61,7 +68,7 @@ def test_cli_fe_stage_descends_from_the_analytic_optimum_and_reports_the_stages(
 @pytest.mark.slow
 def test_newton_failure_in_the_fe_stage_is_an_error(tmp_path, capsys):
     study = tmp_path / "study.toml"
-    study.write_text('[backlash]\nmethod = "arclength:tip"\n[optimizer]\nsteps = 1\nfidelity = "fem"\n[fem]\nresolution = "coarse"\nmax_iterations = 1\n')
+    study.write_text('[model]\nkind = "fem"\nmetric = "tip"\nresolution = "coarse"\nmax_iterations = 1\n[optimizer]\nsteps = 1\n')
     assert main(["optimize", "--config", str(study), "--quiet"]) == 1  # optimize raised swgjax.fem.ConvergenceError
     assert "swgjax optimize: error: FE stage: Newton did not reach the relative residual 1.0e-10 in 1 iterations" in capsys.readouterr().err
 
@@ -69,11 +76,19 @@ def test_newton_failure_in_the_fe_stage_is_an_error(tmp_path, capsys):
 @pytest.mark.parametrize(
     "values, message",
     [
-        ({"optimizer": {"fidelity": "high"}}, "fidelity='high' is invalid: allowed are analytic, fem"),
-        ({"fem": {"resolution": "medium"}}, "[fem] resolution='medium' is invalid: allowed are coarse, default, fine"),
-        ({"fem": {"final_resolution": 3}}, "[fem] final_resolution=3 is invalid: allowed are coarse, default, fine"),
-        ({"fem": {"levels": 2}}, "[fem]: unknown key(s) levels: allowed are resolution, final_resolution, steps, rtol, max_iterations"),
-        ({"fem": {"steps": 0}}, "steps=0"),
+        ({"optimizer": {"fidelity": "fem"}}, '[optimizer] fidelity is replaced by [model] kind = "analytic" | "fem"'),
+        ({"model": {"kind": "exact"}}, "[model] kind='exact' is invalid: allowed are 'analytic', 'fem'"),
+        ({"model": {"kind": "fem", "resolution": "medium"}}, "resolution='medium' is invalid: allowed are coarse, default, fine"),
+        ({"model": {"kind": "fem", "steps": 2}}, "[model]: steps is renamed load_steps"),
+        ({"model": {"kind": "fem", "method": "shen"}}, "[model]: unknown key(s) method: allowed are metric, flank_samples"),
+        ({"model": {"kind": "fem", "masked": True}}, "masked=True is invalid: the objective always uses masked = false"),
+        ({"model": {"kind": "fem"}, "robust": {"w0": 0.002}}, '[robust] needs [model] kind = "analytic"'),
+        ({"fem": {"resolution": "coarse"}}, "[fem] is replaced: the FE model's settings"),
+        ({"backlash": {"method": "shen"}}, "[backlash] is renamed [model]"),
+        ({"fe_stage": {"check_resolution": 3}}, "[fe_stage] check_resolution=3 is invalid: allowed are coarse, default, fine"),
+        ({"fe_stage": {"final_resolution": "fine"}}, "[fe_stage] final_resolution is renamed check_resolution"),
+        ({"fe_stage": {"levels": 2}}, "[fe_stage]: unknown key(s) levels: allowed are steps, rtol, check_resolution"),
+        ({"fe_stage": {"steps": 0}}, "steps=0"),
     ],
 )
 def test_config_errors_are_one_line(values, message):
@@ -82,15 +97,24 @@ def test_config_errors_are_one_line(values, message):
     assert message in str(e.value) and "\n" not in str(e.value)
 
 
-def test_fe_metric_of_the_objective():
-    assert COARSE.metric == "softmin" and COARSE.tau == CONFIG.objective.options.tau and not COARSE.masked
-    assert optim.fe_options(swgjax.Options("arclength:min")).metric == "min"
-    assert optim.fe_options(swgjax.Options("displacement")).metric == "tip"
-    with pytest.raises(ValueError, match=r"\[backlash\] method='ivanov' has no FE counterpart"):
-        optim.fe_options(swgjax.Options("ivanov"))
+def test_fe_model_of_the_config_and_its_analytic_counterpart():
+    config = config_from_dict({"model": {"kind": "fem", "metric": "min", "resolution": "coarse", "load_steps": 3}})
+    assert config.objective.model == swgjax.FE(metric="min", resolution="coarse", load_steps=3, masked=False)
+    assert optim.analytic_counterpart(config.objective.model) == swgjax.Analytic("arclength:min", masked=False)
+    assert optim.analytic_counterpart(COARSE) == swgjax.Analytic("arclength:softmin", tau=COARSE.tau, masked=False)
+    assert optim.analytic_counterpart(CONFIG.objective.model) is CONFIG.objective.model
 
 
-def test_cli_bad_fidelity_is_a_one_line_error(capsys):
-    assert main(["optimize", "--fidelity", "exact"]) == 2
-    err = capsys.readouterr().err
-    assert err == "swgjax optimize: error: fidelity='exact' is invalid: allowed are analytic, fem\n"
+def test_cli_model_override_keeps_the_metric_and_tau():
+    from optim._cli import _config
+
+    args = build_parser().parse_args(["optimize", "--model", "fem"])
+    model = _config(args).objective.model
+    assert model == swgjax.FE(metric="softmin", tau=CONFIG.objective.model.tau, masked=False)
+    args = build_parser().parse_args(["optimize", "--model", "analytic"])
+    assert _config(args).objective.model == CONFIG.objective.model
+
+
+def test_cli_renamed_and_bad_model_flags(capsys):
+    assert parser_error(capsys, ["optimize", "--fidelity", "fem"]).endswith("--fidelity was renamed: use --model")
+    assert "invalid choice: 'exact'" in parser_error(capsys, ["optimize", "--model", "exact"])

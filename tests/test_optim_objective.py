@@ -16,7 +16,7 @@ SPACE = make_space(swgjax.seed_design())
 LO, HI = np.array(SPACE.lower), np.array(SPACE.upper)
 F = jax.jit(lambda x: objective_value(SPACE.design(x)))
 GRAD = jax.jit(jax.grad(lambda x: objective_value(SPACE.design(x))))
-TEETH = jax.jit(lambda d: teeth(d, swgjax.tooth_angles(d), Objective().options))
+TEETH = jax.jit(lambda d: teeth(d, Objective().model))
 POINTS = [SPACE.values(SPACE.base)] + [LO + (HI - LO) * t for t in np.random.default_rng(0).uniform(0.1, 0.9, (3, 4))]
 
 
@@ -42,7 +42,7 @@ def test_objective_equals_the_independent_numpy_reference():
 def test_unmasked_teeth_equal_the_backlash_where_engaged():
     d = dataclasses.replace(swgjax.seed_design(), addendum=0.8, deformation=0.9)
     t = TEETH(d)
-    b = swgjax.backlash(d, options=swgjax.Options("arclength:softmin"))
+    b = swgjax.backlash(d, model=swgjax.Analytic("arclength:softmin"))
     np.testing.assert_allclose(np.asarray(t.j_plus)[np.asarray(b.engaged_plus)], np.asarray(b.j_plus)[np.asarray(b.engaged_plus)] * 1e3, atol=1e-9)
     np.testing.assert_allclose(np.asarray(t.j_minus)[np.asarray(b.engaged_minus)], np.asarray(b.j_minus)[np.asarray(b.engaged_minus)] * 1e3, atol=1e-9)
     np.testing.assert_array_equal(np.minimum(t.overlap_plus, t.overlap_minus) >= 0, np.asarray(b.engaged))

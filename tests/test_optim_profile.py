@@ -17,7 +17,7 @@ BOUNDS = {"deformation": (0.8, 1.3), "addendum": (0.5, 1.2), "circular_modificat
 SPACE = optim.make_space(swgjax.seed_design(), BOUNDS)
 # The tip metric: cheaper to compile than softmin, and the CS tip-corner radius of the
 # engaged teeth spans the CS flank, so every CS coefficient moves some clearance.
-OBJECTIVE = optim.Objective(options=swgjax.Options("arclength:tip", masked=False))
+OBJECTIVE = optim.Objective(model=swgjax.Analytic("arclength:tip", masked=False))
 LOSS = optim.Loss(OBJECTIVE)
 DATA = optim.as_data(SPACE)
 # An interior point with a modified CS flank (coefficients within ±4 µm).
@@ -174,7 +174,7 @@ def test_the_conjugate_start_is_the_fitted_conjugate_space_of_the_base():
     base = dataclasses.replace(swgjax.seed_design(), deformation=1.1)
     values = {"variables": {"addendum": [0.9, 1.1], "circular_modification": {"count": 8, "bounds": [-0.02, 0.07], "start": "conjugate"}}}
     config = optim.config_from_dict(values, base)
-    fit = swgjax.conjugate_space(base, method=config.objective.options, backlash=0.0, count=8)
+    fit = swgjax.conjugate_space(base, method=config.objective.model, backlash=0.0, count=8)
     np.testing.assert_array_equal(config.space.base.circular_modification, fit.fitted)
     np.testing.assert_array_equal(config.space.values(config.space.base)[1:], fit.fitted)
     assert fit.fitted[0] > 0.03  # the tip-circle departure, not zeros
@@ -194,11 +194,11 @@ def test_between_teeth_includes_the_tooth_angles_and_finds_dips_between_them():
 
 
 def test_positions_put_the_interference_term_between_the_teeth():
-    objective = optim.Objective(weights=(("interference", 1.0),), options=swgjax.Options("arclength:tip", masked=False))
+    objective = optim.Objective(weights=(("interference", 1.0),), model=swgjax.Analytic("arclength:tip", masked=False))
     design = swgjax.seed_design()
     one = float(optim.objective_value(design, objective))
-    dense = optim.Objective(**{**{f: getattr(objective, f) for f in ("weights", "options")}, "positions": 4})
-    t = optim.teeth(design, optim.between_angles(design, 4), objective.options)  # µm
+    dense = optim.Objective(**{**{f: getattr(objective, f) for f in ("weights", "model")}, "positions": 4})
+    t = optim.teeth(design, objective.model, optim.between_angles(design, 4))  # µm
     eps, delta = objective.softness * 1e3, objective.engage_width * 1e3
 
     def weight(o):  # S((o + δ)/δ), written out

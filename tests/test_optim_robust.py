@@ -13,13 +13,13 @@ import pytest
 from scipy.stats import beta
 
 import swgjax
-from optim import Objective, Robust, config_from_dict, crn_errors, objective_terms, robust_check, sample_teeth, teeth
+from optim import Objective, Robust, config_from_dict, crn_errors, objective_terms, sample_teeth, teeth
 from optim._robust import smoothed_probability, smoothed_quantile
 
 SEED = swgjax.seed_design()
-CHEAP = swgjax.Options("displacement:softmin", masked=False, flank_samples=16)
+CHEAP = swgjax.Analytic("displacement:softmin", masked=False, flank_samples=16)
 ROBUST = Robust(tolerances=swgjax.Tolerances(w0=0.002, pitch_flex=0.002, pitch_circular=0.001), samples=16, positions=1, p_max=0.05)
-OBJECTIVE = Objective(options=CHEAP, robust=ROBUST)
+OBJECTIVE = Objective(model=CHEAP, robust=ROBUST)
 SENSITIVITIES = jax.jit(swgjax.cycle_sensitivities, static_argnums=(1, 2, 3, 4))
 
 
@@ -39,7 +39,7 @@ def test_config_reads_the_robust_table_in_file_units():
         ({"robust": {"pitch": 0.002}}, r"\[robust\]: unknown key\(s\) pitch"),
         ({"robust": {"w0": 0.002, "p_max": 1.5}}, r"p_max=1.5 is invalid: allowed is 0 < p_max < 1"),
         ({"robust": {"w0": 0.002, "samples": 1}}, r"samples=1 is invalid"),
-        ({"robust": {"w0": 0.002}, "optimizer": {"fidelity": "fem"}}, r"\[robust\] needs \[optimizer\] fidelity"),
+        ({"robust": {"w0": 0.002}, "model": {"kind": "fem"}}, r"\[robust\] needs \[model\] kind = \"analytic\""),
         ({"objective": {"weights": {"chance": 1.0}}}, r"chance > 0 needs a \[robust\] table"),
     ],
 )
@@ -89,7 +89,7 @@ def test_sample_teeth_without_errors_are_the_nominal_clearances():
     sens = SENSITIVITIES(SEED, cycle, CHEAP, tooth_terms, global_terms)
     zero = jax.tree_util.tree_map(lambda x: jnp.zeros_like(x[0]), crn_errors(SEED, ROBUST))
     t = sample_teeth(sens, zero, cycle, tooth_terms)
-    nominal = teeth(SEED, swgjax.tooth_angles(SEED), CHEAP)
+    nominal = teeth(SEED, CHEAP)
     for f in ("j_plus", "j_minus", "overlap_plus", "overlap_minus"):
         np.testing.assert_allclose(getattr(t, f), getattr(nominal, f), rtol=0, atol=1e-9)
 
@@ -132,13 +132,13 @@ def test_robust_terms_gradient_matches_central_differences():
     assert np.all(np.isfinite(grad))
 
 
-def test_robust_check_screens_and_counts_the_study():
+def test_as_built_check_screens_and_counts_the_study():
     design = dataclasses.replace(SEED, deformation=0.9)
     robust = dataclasses.replace(ROBUST, p_max=0.5)
-    options = swgjax.Options("displacement:tip")
-    check = robust_check(design, robust, options, samples=300, seed=5, check=40, positions=1)
+    options = swgjax.Analytic("displacement:tip")
+    check = swgjax.as_built_check(design, robust.tolerances, p_max=0.5, model=options, samples=300, seed=5, check=40, positions=1)
     dev = swgjax.draw_tolerance_deviations(design, robust.tolerances, 300, 5)
-    study = functools.partial(swgjax.tolerance_study, design, robust.tolerances, 300, deviations=dev, options=options, positions=1)
+    study = functools.partial(swgjax.tolerance_study, design, robust.tolerances, 300, deviations=dev, model=options, positions=1)
     fast, exact = study(linearize="all").worst["cycle"], study(linearize="per_tooth").worst["cycle"]
     assert check.linearization == pytest.approx(max(np.max(fast[:40] - exact[:40]), 0.0) * 1e3, rel=1e-12)
     screened = np.arange(300) < 40
@@ -148,13 +148,14 @@ def test_robust_check_screens_and_counts_the_study():
     assert check.interfering == int(np.sum(judged < -swgjax.CONTACT_TOL))
     assert check.probability == swgjax.clopper_pearson(check.interfering, check.samples, 0.95)
     assert check.passed == (check.probability.high <= 0.5)
+    np.testing.assert_array_equal(check.worst, judged)  # every sample valid here
 
 
 def test_given_deviations_reproduce_the_drawn_study():
     tol = ROBUST.tolerances
-    a = swgjax.tolerance_study(SEED, tol, 12, seed=3, options=swgjax.Options("displacement:tip"), positions=1, linearize="all")
+    a = swgjax.tolerance_study(SEED, tol, 12, seed=3, model=swgjax.Analytic("displacement:tip"), positions=1, linearize="all")
     dev = swgjax.draw_tolerance_deviations(SEED, tol, 12, 3)
-    part = swgjax.tolerance_study(SEED, tol, 5, deviations=swgjax.deviation_subset(dev, np.arange(7, 12)), options=swgjax.Options("displacement:tip"), positions=1, linearize="all")
+    part = swgjax.tolerance_study(SEED, tol, 5, deviations=swgjax.deviation_subset(dev, np.arange(7, 12)), model=swgjax.Analytic("displacement:tip"), positions=1, linearize="all")
     np.testing.assert_array_equal(part.worst["cycle"], a.worst["cycle"][7:])
     with pytest.raises(ValueError, match=r"deviations\['w0'\] has shape \(5,\): allowed is a finite array of shape \(6,\)"):
         swgjax.tolerance_study(SEED, tol, 6, deviations=swgjax.deviation_subset(dev, np.arange(5)))

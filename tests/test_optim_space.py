@@ -82,12 +82,13 @@ def test_bad_bounds_are_clear_errors(bounds, message):
         ({"objective": {"weights": {"smoothness": 1.0}}}, r"unknown objective term 'smoothness'"),
         ({"objective": {"weights": {"uniformity": 0.0}}}, r"all objective weights are 0"),
         ({"objective": {"zone": 60}}, r"\[objective\]: unknown key\(s\) zone"),
-        ({"objective": {"method": "arclength:softmin"}}, r"\[objective\]: method moved to the \[backlash\] table"),
-        ({"objective": {"tau": 1e-4, "flank_samples": 8}}, r"\[objective\]: flank_samples, tau moved to the \[backlash\] table"),
-        ({"objective": {"options": {}}}, r"\[objective\]: unknown key\(s\) options"),
-        ({"backlash": {"method": "arclength:median"}}, r"method='arclength:median' is invalid"),
-        ({"backlash": {"samples": 8}}, r"\[backlash\]: unknown key\(s\) samples"),
-        ({"backlash": {"masked": True}}, r"\[backlash\]: masked=True is invalid: the objective always uses masked = false"),
+        ({"objective": {"method": "arclength:softmin"}}, r"\[objective\]: method moved to the \[model\] table"),
+        ({"objective": {"tau": 1e-4, "flank_samples": 8}}, r"\[objective\]: flank_samples, tau moved to the \[model\] table"),
+        ({"objective": {"model": {}}}, r"\[objective\]: unknown key\(s\) model"),
+        ({"model": {"method": "arclength:median"}}, r"method='arclength:median' is invalid"),
+        ({"model": {"samples": 8}}, r"\[model\]: unknown key\(s\) samples"),
+        ({"model": {"masked": True}}, r"\[model\]: masked=True is invalid: the objective always uses masked = false"),
+        ({"backlash": {"method": "shen"}}, r"\[backlash\] is renamed \[model\]"),
         ({"optimizer": {"name": "sgd"}}, r"optimizer='sgd' is invalid: allowed are lbfgs, adam"),
         ({"optimizer": {"steps": 0}}, r"steps=0 is invalid: allowed is an integer >= 1"),
         ({"optimizer": {"gtol": -1e-6}}, r"gtol=-1e-06 is invalid"),
@@ -103,15 +104,15 @@ def test_config_file_roundtrip_and_file_errors(tmp_path):
     path = tmp_path / "study.toml"
     path.write_text(
         "[variables]\ndeformation = [0.85, 1.2]\nshift_flex = [-0.2, 0.3]\n"
-        "[backlash]\nmethod = 'arclength:tip'\nflank_samples = 16\n"
+        "[model]\nmethod = 'arclength:tip'\nflank_samples = 16\n"
         "[objective]\nzone_deg = 45.0\n[objective.weights]\nuniformity = 2.0\ninterference = 5.0\n"
         "[optimizer]\nname = 'adam'\nsteps = 7\nstarts = 3\n"
     )
     config = load_config(path)
     assert config.space.names == ("deformation", "shift_flex")
-    options = swgjax.Options("arclength:tip", flank_samples=16, masked=False)
-    assert config.objective == Objective(weights=(("uniformity", 2.0), ("interference", 5.0)), zone_deg=45.0, options=options)
-    assert config_from_dict({}).objective.options == Objective().options
+    options = swgjax.Analytic("arclength:tip", flank_samples=16, masked=False)
+    assert config.objective == Objective(weights=(("uniformity", 2.0), ("interference", 5.0)), zone_deg=45.0, model=options)
+    assert config_from_dict({}).objective.model == Objective().model
     assert config.settings == Settings(name="adam", steps=7, starts=3)
     path.write_text("[variables\n")
     with pytest.raises(ValueError, match="not a valid TOML file"):

@@ -18,7 +18,7 @@ from swgjax import ARCMIN, cycle_grid
 from swgjax._output_backlash import SHARING_TRAVEL
 
 CLEAR = dict(DESIGNS["seed"], deformation=1.22, circular_modification=[0.03] * 4)
-TIP = swgjax.Options("arclength:tip")
+TIP = swgjax.Analytic("arclength:tip")
 
 
 @pytest.fixture(scope="module")

@@ -45,7 +45,7 @@ def designs(draw):
 
 
 def _total(design, method):
-    r = swgjax.backlash(design, check=False, options=swgjax.Options(method))
+    r = swgjax.backlash(design, check=False, model=swgjax.Analytic(method))
     j = jnp.where(r.engaged_plus, r.j_plus, 0.0) + jnp.where(r.engaged_minus, r.j_minus, 0.0)
     return jnp.sum(j), r
 
@@ -72,5 +72,5 @@ def test_values_and_gradients_are_finite(design, method):
 @settings(max_examples=25, deadline=None)
 @given(design=designs())
 def test_newton_residual_over_random_designs(design):
-    r = swgjax.backlash(design, options=swgjax.Options("arclength:tip"))
+    r = swgjax.backlash(design, model=swgjax.Analytic("arclength:tip"))
     assert float(jnp.max(r.residual)) <= 1e-12

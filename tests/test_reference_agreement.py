@@ -23,7 +23,7 @@ CASES = [(d, m, t) for d in DESIGNS for m, t in PRESETS] + [("seed", m, t) for m
 def test_matches_reference(design_name, method, tol):
     params = DESIGNS[design_name]
     design = swgjax.Design(**params)
-    res = swgjax.backlash(design, options=swgjax.Options(method))
+    res = swgjax.backlash(design, model=swgjax.Analytic(method))
     ref = reference_backlash(params, np.asarray(res.phi), method, n_samples=801)
     # a tooth exactly on the engagement boundary (e.g. the cosine tooth at 90 deg, whose
     # tip lands on r_a2 to round-off) may be decided either way by either code
@@ -45,7 +45,7 @@ def test_matches_reference(design_name, method, tol):
 def test_softmin_matches_reference_on_same_samples(design_name):
     params = DESIGNS[design_name]
     design = swgjax.Design(**params)
-    res = swgjax.backlash(design, options=swgjax.Options("arclength:softmin", flank_samples=24, tau=2e-4))
+    res = swgjax.backlash(design, model=swgjax.Analytic("arclength:softmin", flank_samples=24, tau=2e-4))
     ref = reference_backlash(params, np.asarray(res.phi), "arclength:softmin", n_samples=24, tau=2e-4)
     e = np.asarray(res.engaged_plus)
     np.testing.assert_allclose(np.asarray(res.j_plus)[e], ref["j_plus"][e], rtol=0, atol=1e-9)

@@ -24,7 +24,7 @@ pressure_angle_deg = [15, 25]
 sampler = "grid"
 count = 3
 chunk_size = 4
-[backlash]
+[model]
 method = "linear:tip"
 [plots]
 heatmaps = [["deformation", "pressure_angle_deg"]]
@@ -53,7 +53,7 @@ def test_sweep_command_writes_arrays_csv_and_plots(tmp_path, capsys):
     data = np.load(out / "sweep.npz")
     direct = swgjax.sweep(
         swgjax.sample({"deformation": (0.9, 1.2), "pressure_angle": (math.radians(15), math.radians(25))}, 3, "grid"),
-        options=swgjax.Options("linear:tip"),
+        model=swgjax.Analytic("linear:tip"),
     )
     np.testing.assert_array_equal(data["var_pressure_angle_deg"], np.degrees(direct.values["pressure_angle"]))  # full precision
     np.testing.assert_array_equal(data["summary_min_plus"], direct.summary["min_plus"])
@@ -105,11 +105,13 @@ def test_sweep_base_design_from_design_flag(tmp_path, capsys):
         ("[variables]\ndeformation = [0.9, 1.2]\n[sweep]\nseed = -1\n", "seed=-1"),
         ("[variables]\ndeformation = [0.9, 1.2]\n[sweep]\nper_tooth = \"no\"\n", "per_tooth='no'"),
         ("[variables]\ndeformation = [0.9, 1.2]\n[sweep]\nsamples = 4\n", "unknown key"),
-        ("[variables]\ndeformation = [0.9, 1.2]\n[sweep]\nmethod = \"shen\"\n", "[backlash]"),
-        ("[variables]\ndeformation = [0.9, 1.2]\n[sweep]\nflank_samples = 8\n", "[backlash]"),
-        ("[variables]\ndeformation = [0.9, 1.2]\n[backlash]\nmethod = \"nope\"\n", "method='nope' is invalid"),
-        ("[variables]\ndeformation = [0.9, 1.2]\n[backlash]\nmasked = false\n", "unknown key"),
-        ("[variables]\ndeformation = [0.9, 1.2]\n[backlash]\nflank_samples = \"8\"\n", "flank_samples='8' is invalid"),
+        ("[variables]\ndeformation = [0.9, 1.2]\n[sweep]\nmethod = \"shen\"\n", "[model]"),
+        ("[variables]\ndeformation = [0.9, 1.2]\n[sweep]\nflank_samples = 8\n", "[model]"),
+        ("[variables]\ndeformation = [0.9, 1.2]\n[model]\nmethod = \"nope\"\n", "method='nope' is invalid"),
+        ("[variables]\ndeformation = [0.9, 1.2]\n[model]\nmasked = false\n", "unknown key"),
+        ("[variables]\ndeformation = [0.9, 1.2]\n[model]\nflank_samples = \"8\"\n", "flank_samples='8' is invalid"),
+        ("[variables]\ndeformation = [0.9, 1.2]\n[model]\nkind = \"fem\"\n", "kind='fem' is invalid: allowed are 'analytic'"),
+        ("[variables]\ndeformation = [0.9, 1.2]\n[backlash]\nmethod = \"shen\"\n", "[backlash] is renamed [model]"),
         ("[variable]\ndeformation = [0.9, 1.2]\n", "unknown table"),
         ("[variables]\n", "empty"),
         ("[variables]\ndeformation = [0.9, 1.2]\n[metrics]\nu = 'math'\n", "module:callable"),
@@ -178,7 +180,7 @@ def test_every_option_has_help(command):
 
 def test_sweep_help_describes_the_config_and_its_security():
     text = _subparser("sweep").format_help()
-    for table in ("[variables]", "[sweep]", "[backlash]", "[metrics]", "[plots]", 'design = "base.toml"'):
+    for table in ("[variables]", "[sweep]", "[model]", "[metrics]", "[plots]", 'design = "base.toml"'):
         assert table in text
     assert 'pressure_angle_deg = [15, 25]' in text  # the example, laid out as written
     assert "runs that code" in text and "trust" in text
@@ -190,7 +192,7 @@ def test_sweep_help_describes_the_config_and_its_security():
 
 
 def test_tolerance_command(tmp_path, capsys):
-    cfg = _config(tmp_path, "[tolerances]\npitch_flex = 0.001\n[backlash]\nmethod = \"linear:tip\"\n", "tol.toml")
+    cfg = _config(tmp_path, "[tolerances]\npitch_flex = 0.001\n[model]\nmethod = \"linear:tip\"\n", "tol.toml")
     js, png, out = tmp_path / "r.json", tmp_path / "h.png", tmp_path / "out"
     args = ["tolerance", "--samples", "8", "--config", cfg, "--sigma-w0", "0.002", "--sigma-roller-angle-deg", "0.5", "--positions", "2"]
     assert main(args + ["--json", str(js), "--plot", str(png), "--out", str(out), "--quiet"]) == 0
@@ -211,14 +213,14 @@ def test_tolerance_command(tmp_path, capsys):
         "rollers_deg": 0.0,
         "runout": 0.0,
     }
-    assert payload["backlash"]["method"] == "linear:tip" and payload["samples"] == 8 and payload["linearize"] == "per_tooth"
+    assert payload["model"]["method"] == "linear:tip" and payload["samples"] == 8 and payload["linearize"] == "per_tooth"
     assert payload["mesh_cycle"] == {"positions": 2, "wg_step_deg": pytest.approx(360 / 284), "classes": 2, "spaces_per_tooth": 142, "revolutions": 70}
     # the same study from Python: the printed and stored figures are its figures
     study = swgjax.tolerance_study(
         swgjax.seed_design(),
         swgjax.Tolerances(w0=0.002, pitch_flex=0.001, roller_angle=math.radians(0.5)),
         8,
-        options=swgjax.Options("linear:tip"),
+        model=swgjax.Analytic("linear:tip"),
         positions=2,
     )
     data = np.load(out / "tolerance.npz")
@@ -250,7 +252,7 @@ def test_tolerance_command(tmp_path, capsys):
         ([], "[tolerances]\nw0 = \"0.2\"\n", "[tolerances] w0='0.2' is invalid"),
         ([], "[tolerance]\nw0 = 0.2\n", "unknown table"),
         ([], "[tolerances]\nbeta = 0.2\n", "unknown key"),
-        (["--method", "shen"], "[tolerances]\nw0 = 0.2\n[backlash]\nmethod = \"shen\"\n", "given twice"),
+        (["--method", "shen"], "[tolerances]\nw0 = 0.2\n[model]\nmethod = \"shen\"\n", "given twice"),
         (["--method", "nope", "--sigma-w0", "0.1"], None, "method='nope' is invalid"),
         (["--sigma-w0", "0.1", "--cpu-devices", "0"], None, "--cpu-devices=0 is invalid"),
         (["--sigma-w0", "0.1", "--samples", "0"], None, "--samples=0 is invalid"),
@@ -295,7 +297,7 @@ deformation = [0.9, 1.2]
 [sweep]
 sampler = "grid"
 count = 4
-[backlash]
+[model]
 method = "linear:tip"
 """
 

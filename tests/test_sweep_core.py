@@ -88,19 +88,19 @@ def test_extra_metric_and_single_compile():
     v1 = swgjax.sample({"deformation": (0.9, 1.1)}, 4, "random", seed=0)
     v2 = swgjax.sample({"deformation": (0.9, 1.1)}, 4, "random", seed=1)
     metrics = {"mean_plus": mean_plus}
-    r1 = swgjax.sweep(v1, metrics=metrics, per_tooth=True, options=swgjax.Options("linear:tip"))
+    r1 = swgjax.sweep(v1, metrics=metrics, per_tooth=True, model=swgjax.Analytic("linear:tip"))
     n = len(traces)
-    r2 = swgjax.sweep(v2, metrics=metrics, per_tooth=True, options=swgjax.Options("linear:tip"))
+    r2 = swgjax.sweep(v2, metrics=metrics, per_tooth=True, model=swgjax.Analytic("linear:tip"))
     assert len(traces) == n  # same shapes: no retrace, no recompile
     for r in (r1, r2):
         np.testing.assert_allclose(r.summary["mean_plus"], np.nanmean(r.per_tooth["j_plus"], axis=1), rtol=1e-13)
     with pytest.raises(ValueError, match="taken by a built-in"):
-        swgjax.sweep(v1, metrics={"min_plus": mean_plus}, options=swgjax.Options("linear:tip"))
+        swgjax.sweep(v1, metrics={"min_plus": mean_plus}, model=swgjax.Analytic("linear:tip"))
 
 
 def test_invalid_designs_are_reported_and_skipped():
     values = {"deformation": [1.0, -0.5, 1.1, 1.0], "addendum": [1.0, 1.0, 1.0, 4.0]}
-    r = swgjax.sweep(values, per_tooth=True, options=swgjax.Options("linear:tip"))
+    r = swgjax.sweep(values, per_tooth=True, model=swgjax.Analytic("linear:tip"))
     assert [i for i, _ in r.invalid] == [1, 3]
     assert "deformation=-0.5" in r.invalid[0][1] and "allowed" in r.invalid[0][1]
     assert r.invalid[1][1].startswith("addendum=4")
@@ -108,11 +108,11 @@ def test_invalid_designs_are_reported_and_skipped():
     assert np.all(np.isnan(r.summary["min_plus"][~r.valid]))
     assert np.all(r.summary["engaged"][~r.valid] == -1)
     assert not r.per_tooth["engaged_plus"][~r.valid].any()
-    ok = swgjax.sweep({"deformation": [1.0, 1.1], "addendum": [1.0, 1.0]}, options=swgjax.Options("linear:tip"))
+    ok = swgjax.sweep({"deformation": [1.0, 1.1], "addendum": [1.0, 1.0]}, model=swgjax.Analytic("linear:tip"))
     for k in ok.summary:
         np.testing.assert_array_equal(r.summary[k][r.valid], ok.summary[k], err_msg=k)
         assert np.all(np.isfinite(r.summary[k][r.valid]))
-    none = swgjax.sweep({"deformation": [-1.0]}, options=swgjax.Options("linear:tip"))
+    none = swgjax.sweep({"deformation": [-1.0]}, model=swgjax.Analytic("linear:tip"))
     assert not none.valid.any() and np.isnan(none.summary["min_plus"][0])
 
 
@@ -133,14 +133,29 @@ def test_invalid_designs_are_reported_and_skipped():
         (lambda: swgjax.sweep({"deformation": [1.0, np.nan]}), "not finite"),
         (lambda: swgjax.sweep({"deformation": [1.0], "addendum": [1.0, 0.9]}), "common length"),
         (lambda: swgjax.sweep({"deformation": [1.0]}, chunk_size=0), "chunk_size"),
-        (lambda: swgjax.sweep({"deformation": [1.0]}, options=swgjax.Options("fast")), "method"),
-        (lambda: swgjax.sweep({"deformation": [1.0]}, options="shen"), "swgjax.Options"),
+        (lambda: swgjax.sweep({"deformation": [1.0]}, model=swgjax.Analytic("fast")), "method"),
+        (lambda: swgjax.sweep({"deformation": [1.0]}, model="shen"), "allowed is a swgjax.Analytic"),
+        (lambda: swgjax.sweep({"deformation": [1.0]}, model=swgjax.FE()), "a sweep evaluates a batch of designs"),
         (lambda: swgjax.sample({"deformation": ("0.8", 1.3)}, 4), "'0.8' is invalid"),
     ],
 )
 def test_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_renamed_keywords_name_their_new_spelling():
+    for call in (
+        lambda: swgjax.sweep({"deformation": [1.0]}, options=swgjax.Analytic()),
+        lambda: swgjax.tolerance_study(swgjax.seed_design(), swgjax.Tolerances(w0=1e-3), 4, options=swgjax.Analytic()),
+        lambda: swgjax.output_backlash(swgjax.seed_design(), options=swgjax.Analytic()),
+    ):
+        with pytest.raises(TypeError, match="'options': it is renamed model="):
+            call()
+    with pytest.raises(TypeError, match="unexpected keyword argument 'chunk'"):
+        swgjax.sweep({"deformation": [1.0]}, chunk=3)
+    with pytest.raises(TypeError, match="the output backlash moves every tooth"):
+        swgjax.output_backlash(swgjax.seed_design(), swgjax.FE())
 
 
 @pytest.mark.parametrize("sampler", ["random", "sobol", "lhs"])

@@ -29,7 +29,7 @@ SCRIPT = textwrap.dedent(
     assert jax.device_count() == 4, jax.devices()
     values = swgjax.sample({"deformation": (0.8, 1.3), "addendum": (0.6, 1.2)}, 10, "sobol", seed=1)
     values["deformation"][3] = -1.0  # one invalid design in the batch
-    kw = dict(options=swgjax.Options("linear:min"), per_tooth=True, chunk_size=8)
+    kw = dict(model=swgjax.Analytic("linear:min"), per_tooth=True, chunk_size=8)
     many = swgjax.sweep(values, **kw)
     two = swgjax.sweep(values, devices=jax.devices()[:2], **kw)
     one = swgjax.sweep(values, devices=jax.devices()[:1], **kw)
@@ -47,7 +47,7 @@ SCRIPT = textwrap.dedent(
 
     # The compiled chunk function's output really is laid out over the 4 devices.
     base = swgjax.seed_design()
-    row = _run._row_fn(static_fields(base), swgjax.Options("linear:min"), tuple(swgjax.tooth_angles(base).tolist()), (), True)
+    row = _run._row_fn(static_fields(base), swgjax.Analytic("linear:min"), tuple(swgjax.tooth_angles(base).tolist()), (), True)
     sharding = _batch_map.batch_sharding()
     leaves = all_leaves(base, {"deformation": np.linspace(0.9, 1.1, 8)}, 8)
     out = _batch_map.compiled(_batch_map._ignore_constants(row), sharding)({k: _batch_map.to_device(np.array(v), sharding) for k, v in leaves.items()}, {})

@@ -22,7 +22,7 @@ from swgjax._units import CONTACT_TOL
 SMALL = swgjax.Design(**dict(SEED, z_flex=40, z_circular=44, deformation=0.93, addendum=0.6, roller_angle=math.radians(36)))
 TOL = swgjax.Tolerances(w0=0.002, thickness_flex=0.002, pitch_flex=0.002, pitch_circular=0.002)
 POSITIONS = 2
-OPTIONS = swgjax.Options()
+OPTIONS = swgjax.Analytic()
 
 
 @pytest.fixture(scope="module")
@@ -166,8 +166,8 @@ W0 = swgjax.Tolerances(w0=1e-3)
         (lambda: swgjax.tolerance_study(SMALL, W0, 0), "samples=0"),
         (lambda: swgjax.tolerance_study(SMALL, W0, 4, confidence=1.0), "confidence"),
         (lambda: swgjax.tolerance_study(SMALL, {"w0": 1e-3}, 4), "Tolerances"),
-        (lambda: swgjax.tolerance_study(SMALL, W0, 4, options=swgjax.Options("exact")), "method"),
-        (lambda: swgjax.tolerance_study(SMALL, W0, 4, options=swgjax.Options(masked=False)), "masked=True"),
+        (lambda: swgjax.tolerance_study(SMALL, W0, 4, model=swgjax.Analytic("exact")), "method"),
+        (lambda: swgjax.tolerance_study(SMALL, W0, 4, model=swgjax.Analytic(masked=False)), "masked=True"),
         (lambda: swgjax.tolerance_study(SMALL, swgjax.Tolerances(), 4), "tolerances are all 0"),
         (lambda: swgjax.tolerance_study(SMALL, W0, 4, positions=0), "positions=0 is invalid"),
         (lambda: swgjax.tolerance_study(SMALL, W0, 4, positions=2.5), "positions=2.5 is invalid"),

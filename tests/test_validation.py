@@ -95,21 +95,29 @@ def test_invalid_tree_mapped_design_is_caught_before_tracing():
 )
 def test_bad_options(kwargs, fragment):
     with pytest.raises(ValueError) as info:
-        swgjax.Options(**kwargs)
+        swgjax.Analytic(**kwargs)
     assert fragment in str(info.value)
 
 
 def test_bad_backlash_arguments():
     with pytest.raises(ValueError, match="phi contains non-finite"):
         swgjax.backlash(SEED, np.array([0.1, np.nan]))
-    with pytest.raises(TypeError, match=r"options=swgjax.Options\(method=...\)"):
+    with pytest.raises(TypeError, match=r"model=swgjax.Analytic\(method=...\)"):
         swgjax.backlash(SEED, method="shen")  # the removed keyword names its replacement
-    with pytest.raises(TypeError, match="allowed is a swgjax.Options"):
-        swgjax.backlash(SEED, options="shen")
+    with pytest.raises(TypeError, match="'options': it is renamed model="):
+        swgjax.backlash(SEED, options=swgjax.Analytic("shen"))
+    with pytest.raises(TypeError, match="allowed is a swgjax.Analytic or a swgjax.FE"):
+        swgjax.backlash(SEED, model="shen")
+    with pytest.raises(ValueError, match="phi is invalid for the FE model"):
+        swgjax.backlash(SEED, np.zeros(3), swgjax.FE())
+    with pytest.raises(AttributeError, match="swgjax.Options is renamed swgjax.Analytic"):
+        swgjax.Options  # noqa: B018 (the old name is an error naming the new one)
+    with pytest.raises(AttributeError, match="swgjax.fem.Options is renamed swgjax.FE"):
+        swgjax.fem.Options  # noqa: B018
 
 
 def test_options_are_hashable_and_reuse_the_compiled_program():
-    a, b = swgjax.Options("shen", flank_samples=8), swgjax.Options("shen", flank_samples=8)
+    a, b = swgjax.Analytic("shen", flank_samples=8), swgjax.Analytic("shen", flank_samples=8)
     assert a == b and hash(a) == hash(b) and (a.positioning, a.metric) == ("linear", "min")
 
 
@@ -124,6 +132,6 @@ def test_non_engaged_teeth_are_nan_and_do_not_poison_gradients():
         return jnp.sum(jnp.where(res.engaged_plus, res.j_plus, 0.0))
 
     assert np.isfinite(float(jax.jit(jax.grad(masked_total))(1.0)))  # one compile (eager grad: two)
-    unmasked = swgjax.backlash(SEED, options=swgjax.Options(masked=False))
+    unmasked = swgjax.backlash(SEED, model=swgjax.Analytic(masked=False))
     assert np.all(np.isfinite(np.asarray(unmasked.j_plus)))
     np.testing.assert_array_equal(np.asarray(unmasked.j_plus)[~out], np.asarray(r.j_plus)[~out])

@@ -17,9 +17,9 @@ The config of swgjax sweep --config FILE.toml --out DIR:
   seed = 0
   chunk_size = 4096       # designs per compiled call (bounds memory)
   per_tooth = false       # also store per-tooth clearances in sweep.npz
-  [backlash]              # optional, swgjax.Options: method, flank_samples, tau,
-  method = "arclength"    #   newton_iterations, quadrature_nodes, implicit
-  flank_samples = 32
+  [model]                 # optional, the clearance model: kind = "analytic" (the only
+  method = "arclength"    #   one a batch of designs takes) and the swgjax.Analytic keys:
+  flank_samples = 32      #   method, flank_samples, tau, newton_iterations, ...
   [metrics]               # optional: name = "module:callable", fn(design, backlash) -> scalar
   uniformity = "mypackage.metrics:uniformity"
   [plots]                 # optional
@@ -40,7 +40,7 @@ The optional config of swgjax tolerance --config FILE.toml:
   roller_angle_deg = 0.0  # four-roller contact angle beta (all rollers together), degrees
   rollers_deg = 0.0       # each of the four rollers' angle independently, degrees
   runout = 0.0            # CS runout: each component (x, y) of the CS centre offset, mm
-  [backlash]              # optional, as for sweep (or --method)
+  [model]                 # optional, as for sweep (or --method)
   method = "arclength"
 
 Every sample is judged over the full mesh cycle (every FS tooth against every CS space it
@@ -82,7 +82,8 @@ from .._cli_common import (
 )
 from .._distributed import joined, runtime_stdout
 from .._io import design_from_dict, design_to_dict, field_of_key, from_file_units, key_of_field, load_design, read_toml, to_file_units
-from .._options import Options
+from .._analytic_model import Analytic
+from .._model import model_from_table, renamed_table
 from .._rim import DEFAULT_STRAIN_LIMIT, check_rim_strain
 from .._units import UM, integer, known_keys, number
 from ._metrics import FIELDS
@@ -113,10 +114,10 @@ TOLERANCE_ARTIFACTS = {
 }
 
 SWEEP_KEYS = ("sampler", "count", "seed", "chunk_size", "per_tooth")
-BACKLASH_KEYS = ("method", "flank_samples", "tau", "newton_iterations", "quadrature_nodes", "implicit")
-"""The keys of a config's ``[backlash]`` table (:class:`swgjax.Options` less ``masked``)."""
+MODEL_KEYS = ("kind", "method", "flank_samples", "tau", "newton_iterations", "quadrature_nodes", "implicit")
+"""The keys of a config's ``[model]`` table (``kind`` and :class:`swgjax.Analytic` less ``masked``)."""
 
-_SWEEP_TABLES = {"design": None, "variables": None, "sweep": SWEEP_KEYS, "backlash": BACKLASH_KEYS, "metrics": None, "plots": ("heatmaps", "uniformity")}
+_SWEEP_TABLES = {"design": None, "variables": None, "sweep": SWEEP_KEYS, "model": MODEL_KEYS, "metrics": None, "plots": ("heatmaps", "uniformity")}
 
 SIGMAS = {
     "w0": ("w0", "mm", "the WG deformation w0"),
@@ -129,7 +130,7 @@ SIGMAS = {
     "runout": ("runout", "mm", "each component (x, y) of the CS centre offset (runout)"),
 }
 """``[tolerances]`` key (and ``--sigma-*`` flag) -> (:class:`swgjax.Tolerances` field, unit, help)."""
-_TOLERANCE_TABLES = {"tolerances": tuple(SIGMAS), "backlash": BACKLASH_KEYS}
+_TOLERANCE_TABLES = {"tolerances": tuple(SIGMAS), "model": MODEL_KEYS}
 
 
 def register(subparsers) -> None:
@@ -143,7 +144,7 @@ def register(subparsers) -> None:
         + _SWEEP_DOC,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    add_config_argument(p, required=True, what="sweep config: variables and bounds, sampler, backlash options, metrics, plots (format below)")
+    add_config_argument(p, required=True, what="sweep config: variables and bounds, sampler, clearance model, metrics, plots (format below)")
     add_design_argument(p)  # the base design if the config names none
     add_out_argument(p, SWEEP_ARTIFACTS, required=True)
     _common(p)
@@ -162,10 +163,10 @@ def register(subparsers) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_design_argument(t)
-    add_config_argument(t, what="optional tolerance config: [tolerances] sigmas, [backlash] options (format below)")
+    add_config_argument(t, what="optional tolerance config: [tolerances] sigmas, [model] (format below)")
     t.add_argument("--samples", type=int, default=1000, metavar="N", help="Monte Carlo samples (default 1000)")
     t.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the normal deviates (numpy default_rng; default 0)")
-    t.add_argument("--method", metavar="METHOD", help="backlash method: a preset (ivanov, shen, displacement, arclength) or POSITIONING:METRIC (default arclength, or [backlash] method)")
+    t.add_argument("--method", metavar="METHOD", help="backlash method: a preset (ivanov, shen, displacement, arclength) or POSITIONING:METRIC (default arclength, or [model] method)")
     t.add_argument("--confidence", type=float, default=0.95, metavar="C", help="level of every interval, 0 < C < 1 (default 0.95)")
     t.add_argument("--positions", type=int, default=4, metavar="N", help="WG angles per FS pitch of tooth travel: the WG step is 360/(z_b N) deg (default 4)")
     t.add_argument(
@@ -247,6 +248,7 @@ def _read_config(path, tables: dict) -> dict:
     """The TOML config at ``path``, its tables and keys checked against ``tables``."""
     path = input_file(path, "--config")
     cfg = read_toml(path)
+    renamed_table(cfg, "backlash", "model", f"{path}: ")
     unknown = set(cfg) - set(tables)
     if unknown:
         raise ValueError(f"{path}: unknown table(s) {sorted(unknown)}: allowed are {', '.join(tables)}")
@@ -255,22 +257,23 @@ def _read_config(path, tables: dict) -> dict:
             continue
         if not isinstance(cfg[table], dict):
             raise ValueError(f"{path}: {table} = {cfg[table]!r} is invalid: allowed is a [{table}] table")
-        moved = [k for k in cfg[table] if table == "sweep" and k in BACKLASH_KEYS + ("masked",)]
+        moved = [k for k in cfg[table] if table == "sweep" and k in MODEL_KEYS[1:] + ("masked",)]
         if moved:
-            raise ValueError(f"{path}: [sweep] {', '.join(moved)}: the backlash settings moved to a [backlash] table: write them there")
+            raise ValueError(f"{path}: [sweep] {', '.join(moved)}: the clearance model's settings moved to a [model] table: write them there")
         known_keys(cfg[table], keys, f"{path}: [{table}]")
     return cfg
 
 
-def _options(table: dict, where: str, method: str | None = None) -> Options:
-    """Options of a ``[backlash]`` table (keys :data:`BACKLASH_KEYS`), ``method`` overriding none."""
+def _options(table: dict, where: str, method: str | None = None) -> Analytic:
+    """The analytic model of a ``[model]`` table (keys :data:`MODEL_KEYS`), ``method``
+    overriding none: a batch of designs takes the analytic model only."""
     values = dict(table)
     if method is not None:
         if "method" in values:
             raise ValueError(f"the method is given twice: by --method and by {where} method: give one")
         values["method"] = method
     try:
-        return Options.from_dict(values, where)
+        return model_from_table(values, where, kinds=("analytic",))
     except ValueError as e:
         raise ValueError(f"{where} {e}") from None
 
@@ -363,7 +366,7 @@ def load_config(path, args=None) -> dict:
         count=count,
         seed=integer(f"{where} seed", s.get("seed", 0), 0),
         chunk_size=integer(f"{where} chunk_size", s.get("chunk_size", 4096)),
-        options=_options(cfg.get("backlash", {}), f"{path}: [backlash]"),
+        options=_options(cfg.get("model", {}), f"{path}: [model]"),
         per_tooth=per_tooth,
         metrics=metrics,
         heatmaps=[tuple(pair) for pair in pairs],
@@ -393,7 +396,7 @@ def run_sweep(args) -> int:
             result = sweep(
                 values,
                 base=c["base"],
-                options=c["options"],
+                model=c["options"],
                 metrics=c["metrics"],
                 per_tooth=c["per_tooth"],
                 chunk_size=c["chunk_size"],
@@ -432,7 +435,7 @@ def _write_sweep(args, c: dict, result, processes: int) -> int:
 
 def tolerances_from_args(args):
     """The :class:`swgjax.Tolerances` of the ``--sigma-*`` flags and ``[tolerances]`` of ``--config``,
-    and the ``[backlash]`` table; a sigma given by both is an error, all zero is an error."""
+    and the ``[model]`` table; a sigma given by both is an error, all zero is an error."""
     from ._tolerance import Tolerances
 
     cfg = _read_config(args.config, _TOLERANCE_TABLES) if args.config else {}
@@ -447,8 +450,8 @@ def tolerances_from_args(args):
         values[key] = number(name, given if given is not None else table.get(key, 0.0), low=0.0, unit=unit)
     if not any(values.values()):
         raise ValueError("tolerances are all 0: allowed is at least one sigma > 0 (a --sigma-* flag or the [tolerances] table of --config)")
-    where = f"{args.config}: [backlash]" if args.config else "[backlash]"
-    return Tolerances.from_table(values, "[tolerances]"), _options(cfg.get("backlash", {}), where, args.method)
+    where = f"{args.config}: [model]" if args.config else "[model]"
+    return Tolerances.from_table(values, "[tolerances]"), _options(cfg.get("model", {}), where, args.method)
 
 
 SCOPE_NAMES = {"cycle": "full cycle", "revolution": "first revolution", "position": "phi_w = 0"}
@@ -503,7 +506,7 @@ def tolerance_payload(design, tol, r) -> dict:
     return {
         "design": design_to_dict(design),
         "sigma": sigma,
-        "backlash": dataclasses.asdict(r.options),
+        "model": {"kind": "analytic", **dataclasses.asdict(r.model)},
         "linearize": r.linearize,
         "mesh_cycle": {
             "positions": c.positions,
@@ -577,7 +580,7 @@ def run_tolerance(args) -> int:
                 tol,
                 args.samples,
                 seed=args.seed,
-                options=options,
+                model=options,
                 confidence=args.confidence,
                 positions=args.positions,
                 linearize=args.linearize,

@@ -11,7 +11,8 @@ import numpy as np
 
 from .._backlash import backlash, tooth_angles
 from .._design import Design, seed_design
-from .._options import Options
+from .._analytic_model import Analytic
+from .._model import refuse_keywords
 from . import _files
 from ._batch import all_leaves, checked_values, invalid_designs, static_fields
 from ._batch_map import batch_map
@@ -27,7 +28,7 @@ class SweepResult:
     Attributes:
         values: ``{field: (n,)}`` the varied design fields (library units: mm, rad).
         base: the design supplying every field that is not varied.
-        options: the backlash options (method and settings).
+        model: the analytic clearance model (method and settings).
         phi: (T,) tooth angles evaluated, rad.
         valid: (n,) bool, False for designs that were not evaluated.
         invalid: ``[(index, reason)]`` of those designs, from :func:`swgjax.violations`.
@@ -40,7 +41,7 @@ class SweepResult:
 
     values: dict
     base: Design
-    options: Options
+    model: Analytic
     phi: np.ndarray
     valid: np.ndarray
     invalid: list
@@ -50,8 +51,8 @@ class SweepResult:
 
     @property
     def method(self) -> str:
-        """The backlash method of :attr:`options`."""
-        return self.options.method
+        """The backlash method of :attr:`model`."""
+        return self.model.method
 
     def save_npz(self, path) -> None:
         """Write every array (and the base design as TOML text) to ``path`` (.npz)."""
@@ -63,7 +64,7 @@ class SweepResult:
 
 
 @functools.lru_cache(maxsize=32)
-def _row_fn(static: tuple, options: Options, phi: tuple, metrics: tuple, per_tooth: bool) -> Callable:
+def _row_fn(static: tuple, options: Analytic, phi: tuple, metrics: tuple, per_tooth: bool) -> Callable:
     """The per-design function (cached so that jit compiles once per configuration)."""
     phi = np.asarray(phi)
 
@@ -98,13 +99,14 @@ def sweep(
     values: Mapping,
     *,
     base: Design | None = None,
-    options: Options = Options(),
+    model: Analytic = Analytic(),
     phi=None,
     metrics: Mapping[str, Callable] | None = None,
     per_tooth: bool = False,
     chunk_size: int = 4096,
     devices=None,
     progress: bool = False,
+    **given,
 ) -> SweepResult:
     """Backlash summaries of every design of a batch.
 
@@ -112,7 +114,7 @@ def sweep(
         values: ``{design field: 1-D array}``, one common length n; e.g. from
             :func:`swgjax.sample`. Fields not given keep the values of ``base``.
         base: the base design (default: the seed design).
-        options: the backlash method and its settings (:class:`swgjax.Options`).
+        model: the backlash method and its settings (:class:`swgjax.Analytic`).
         phi: tooth angles, rad (default: :func:`swgjax.tooth_angles` of ``base``).
         metrics: extra per-design scalars ``{name: fn(design, backlash)}``, traced like
             the pipeline (e.g. the optimizer's uniformity objective).
@@ -129,16 +131,17 @@ def sweep(
         >>> r.summary["min_plus"].shape
         (16,)
     """
+    refuse_keywords("sweep", given)
     base = seed_design() if base is None else base
-    if not isinstance(options, Options):
-        raise ValueError(f"options={options!r} is invalid: allowed is a swgjax.Options")
+    if not isinstance(model, Analytic):
+        raise ValueError(f"model={model!r} is invalid: allowed is a swgjax.Analytic (a sweep evaluates a batch of designs at once)")
     values, n = checked_values(values)
     phi = _checked_phi(base, phi)
     invalid = invalid_designs(base, values)
     valid = np.ones(n, bool)
     valid[[i for i, _ in invalid]] = False
     rows = np.flatnonzero(valid)
-    row = _row_fn(static_fields(base), options, tuple(phi.tolist()), tuple((metrics or {}).items()), per_tooth)
+    row = _row_fn(static_fields(base), model, tuple(phi.tolist()), tuple((metrics or {}).items()), per_tooth)
     leaves = all_leaves(base, values, n)
     shapes = jax.eval_shape(row, {k: v[0] for k, v in leaves.items()})
     computed = {}
@@ -150,7 +153,7 @@ def sweep(
     return SweepResult(
         values=values,
         base=base,
-        options=options,
+        model=model,
         phi=phi,
         valid=valid,
         invalid=invalid,

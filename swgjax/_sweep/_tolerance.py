@@ -36,7 +36,8 @@ from .._cycle_worst import GLOBAL_TERMS, ROLLER_TERMS, AsBuiltErrors, cycle_wors
 from .._design import Design
 from .._geometry import geometry
 from .._mesh_cycle import MeshCycle
-from .._options import Options
+from .._analytic_model import Analytic
+from .._model import refuse_keywords
 from .._rollers import ROLLER_LIMIT, RUNOUT_LIMIT
 from .._units import CONTACT_TOL, integer, known_keys, number
 from .._validate import validate_design
@@ -102,7 +103,7 @@ class ToleranceResult:
     """Monte Carlo of n samples around ``design`` (NaN / −1 for invalid samples).
 
     Attributes:
-        design, tolerances, options, confidence, cycle, linearize: the inputs.
+        design, tolerances, model, confidence, cycle, linearize: the inputs.
         phi: (z_f,) FS tooth angles at φ_w = 0, rad.
         deviations: ``{name: array}`` sampled Δw0, Δs_1, Δe_2 (mm), Δβ (rad) (n,), the
             roller angles ``rollers`` (n, 4) rad, the runout (n, 2) mm, and the angular
@@ -125,7 +126,7 @@ class ToleranceResult:
 
     design: Design
     tolerances: Tolerances
-    options: Options
+    model: Analytic
     confidence: float
     cycle: MeshCycle
     linearize: str
@@ -248,8 +249,8 @@ def _check_inputs(design, tolerances, samples, options, confidence, positions, l
     MeshCycle.of(design, positions)  # z_f a multiple of 4
     if linearize not in LINEARIZE:
         raise ValueError(f"linearize={linearize!r} is invalid: allowed are " + ", ".join(map(repr, LINEARIZE)))
-    if not isinstance(options, Options) or not options.masked:
-        raise ValueError(f"options={options!r} is invalid: allowed is a swgjax.Options with masked=True")
+    if not isinstance(options, Analytic) or not options.masked:
+        raise ValueError(f"model={options!r} is invalid: allowed is a swgjax.Analytic with masked=True (the tolerance study acts on the analytic model)")
     if not (isinstance(confidence, (int, float)) and 0 < confidence < 1):
         raise ValueError(f"confidence={confidence!r} is invalid: allowed is 0 < confidence < 1")
 
@@ -279,7 +280,7 @@ def _combine(sens, sample: AsBuiltErrors, cycle: MeshCycle, tooth_terms, meeting
 
 
 @functools.lru_cache(maxsize=16)
-def _row_fn(static: tuple, options: Options, cycle: MeshCycle, tooth_terms: tuple, global_terms: tuple, linearize: str):
+def _row_fn(static: tuple, options: Analytic, cycle: MeshCycle, tooth_terms: tuple, global_terms: tuple, linearize: str):
     """Per-sample results (cached per configuration).
 
     ``all``: a row is the sample's errors; the constants are the nominal coefficients.
@@ -323,13 +324,14 @@ def tolerance_study(
     *,
     seed: int = 0,
     deviations: dict | None = None,
-    options: Options = Options(),
+    model: Analytic = Analytic(),
     confidence: float = 0.95,
     positions: int = 4,
     linearize: str = "per_tooth",
     chunk_size: int = 256,
     devices=None,
     progress: bool = False,
+    **given,
 ) -> ToleranceResult:
     """Monte Carlo of the worst clearance over the mesh cycle and the interference
     probability under tolerances.
@@ -342,7 +344,7 @@ def tolerance_study(
         deviations: evaluate these deviations (as :func:`draw_tolerance_deviations` returns them,
             e.g. a subset of another study's, see :func:`deviation_subset`) instead of drawing
             ``samples`` from ``seed``; ``samples`` must then equal their count.
-        options: the backlash method and its settings (:class:`swgjax.Options`).
+        model: the backlash method and its settings (:class:`swgjax.Analytic`).
         confidence: level of every interval, in (0, 1).
         positions: WG angles per FS pitch of tooth travel (:class:`swgjax.MeshCycle`):
             the resolution in WG angle of every scope.
@@ -354,7 +356,8 @@ def tolerance_study(
     and reason and left out of the statistics. The nominal design (zero deviations) is
     evaluated by the same compiled call.
     """
-    _check_inputs(design, tolerances, samples, options, confidence, positions, linearize)
+    refuse_keywords("tolerance_study", given)
+    _check_inputs(design, tolerances, samples, model, confidence, positions, linearize)
     n, cycle = int(samples), MeshCycle.of(design, positions)
     tooth_terms, global_terms = tolerances.terms()
     dev = draw_tolerance_deviations(design, tolerances, n, seed) if deviations is None else _checked_deviations(design, deviations, n)
@@ -372,14 +375,14 @@ def tolerance_study(
     constants = {}  # per_tooth: each row computes its own coefficients
     if linearize == "all":
         inputs["glob"] = with_nominal(global_deviations(design, dev, global_terms))
-        constants = jax.jit(cycle_sensitivities, static_argnums=(1, 2, 3, 4))(design, cycle, options, tooth_terms, global_terms)
+        constants = jax.jit(cycle_sensitivities, static_argnums=(1, 2, 3, 4))(design, cycle, model, tooth_terms, global_terms)
     else:
         leaves = all_leaves(design, values, n)
         inputs |= {k: np.concatenate([np.asarray(getattr(design, k), float)[None], v[rows]]) for k, v in leaves.items()}
         inputs["rollers"] = with_nominal(dev["rollers"])
-    row = _row_fn(static_fields(design), options, cycle, tooth_terms, global_terms, linearize)
+    row = _row_fn(static_fields(design), model, cycle, tooth_terms, global_terms, linearize)
     out = batch_map(row, inputs, chunk_size=chunk_size, devices=devices, progress=progress, desc="tolerance", constants=constants)
-    return _result(design, tolerances, options, confidence, cycle, linearize, dev, valid, invalid, rows, out)
+    return _result(design, tolerances, model, confidence, cycle, linearize, dev, valid, invalid, rows, out)
 
 
 def _where(cycle: MeshCycle, out: dict) -> dict:
@@ -425,7 +428,7 @@ def _result(design, tolerances, options, confidence, cycle, linearize, dev, vali
     return ToleranceResult(
         design=design,
         tolerances=tolerances,
-        options=options,
+        model=options,
         confidence=confidence,
         cycle=cycle,
         linearize=linearize,

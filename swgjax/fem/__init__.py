@@ -24,14 +24,12 @@ from ._assembly import assemble as assemble
 from ._assembly import assembler as assembler
 from ._assembly import element_state as element_state
 from ._element import shape as shape
-from ._backlash import FEBacklash as FEBacklash
-from ._backlash import Options as Options
-from ._backlash import backlash as backlash
 from ._backlash import check_inputs as check_inputs
 from ._backlash import topology as topology
 from ._inp import inp_text as inp_text
 from ._inp import read_ccx_displacements as read_ccx_displacements
 from ._inp import write_inp as write_inp
+from ._model import FE as FE
 from ._mesh import LEVELS as LEVELS
 from ._mesh import Mesh as Mesh
 from ._mesh import Resolution as Resolution
@@ -39,6 +37,7 @@ from ._mesh import build_mesh as build_mesh
 from ._mesh import check_design as check_design
 from ._mesh import check_jacobians as check_jacobians
 from ._mesh import node_coordinates as node_coordinates
+from ._post import FE_METRICS as FE_METRICS
 from ._post import RimStress as RimStress
 from ._post import ToothResults as ToothResults
 from ._post import neutral_results as neutral_results
@@ -70,4 +69,10 @@ from ._system import tangent as tangent
 
 
 # The figures (matplotlib) load on first use.
-__getattr__ = _lazy_attributes(__name__, {"study_figures": "swgjax.fem._figures"})
+_RENAMED = {
+    "Options": "swgjax.FE (the FE clearance model; its 'steps' are 'load_steps')",
+    "FEBacklash": "swgjax.Backlash (one result type for every clearance model)",
+    "backlash": "swgjax.backlash(design, model=swgjax.FE(...)) (one entry point for every clearance model)",
+}
+
+__getattr__ = _lazy_attributes(__name__, {"study_figures": "swgjax.fem._figures"}, _RENAMED)

@@ -1,6 +1,7 @@
 """The FE backlash: per-tooth clearances of the FE model as a differentiable function.
 
-``backlash(design, options)`` meshes a fixed topology (tooth counts, resolution), places
+``backlash(design, model)`` (reached through :func:`swgjax.backlash` with an
+:class:`swgjax.FE` model) meshes a fixed topology (tooth counts, resolution), places
 its nodes by :func:`node_coordinates` of the (possibly traced) design, solves by Newton
 and differentiates by the adjoint (:mod:`swgjax.fem._adjoint`), and post-processes the
 deformed flanks in JAX (:mod:`swgjax.fem._post`). It works under ``jax.grad``,
@@ -9,109 +10,18 @@ deformed flanks in JAX (:mod:`swgjax.fem._post`). It works under ``jax.grad``,
 
 from __future__ import annotations
 
-import dataclasses
 import functools
-from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 
+from .._backlash import Backlash
 from .._design import Design
-from .._units import integer, number
 from ._adjoint import host_newton_state, solution
-from ._mesh import LEVELS, Resolution, build_mesh, check_design, node_coordinates, validate_inputs
-from ._post import FE_METRICS, FLANK_SAMPLES, SOFTMIN_TAU, MeshIndex, flank_clearances, neutral
-from ._solve import Material
-from ._system import SUPPORTS, check_support, fe_system, to_global
-
-
-@dataclasses.dataclass(frozen=True)
-class Options:
-    """Settings of the FE backlash (hashable: a static argument under ``jit``).
-
-    Attributes:
-        resolution: a key of :data:`LEVELS` (``coarse``, ``default``, ``fine``) or a
-            :class:`Resolution`.
-        nonlinear: geometrically nonlinear (total Lagrangian) or small-strain model.
-        support: ``rollers`` or ``surface``; ``None`` is rollers for roller generators
-            and surface for the cosine cam (formulation §7).
-        metric: ``tip``, ``min`` or ``softmin`` over the deformed flank.
-        tau: softmin temperature, mm.
-        flank_samples: samples of the flank window (``min``, ``softmin``).
-        steps: load steps of the nonlinear solve.
-        tol: Newton tolerance on ‖F_free‖/F_scale.
-        max_iterations: Newton iterations per load step before ``ConvergenceError``.
-        material: the FS material (u does not depend on E with displacement loading).
-        masked: NaN clearances where a flank is not engaged (``False``: the finite,
-            continuous extension, for objectives).
-    """
-
-    resolution: str | Resolution = "default"
-    nonlinear: bool = True
-    support: str | None = None
-    metric: str = "min"
-    tau: float = SOFTMIN_TAU
-    flank_samples: int = FLANK_SAMPLES
-    steps: int = 2
-    tol: float = 1e-10
-    max_iterations: int = 20
-    material: Material = Material()
-    masked: bool = True
-
-    def __post_init__(self):
-        if isinstance(self.resolution, str) and self.resolution not in LEVELS:
-            raise ValueError(f"resolution={self.resolution!r} is invalid: allowed are {', '.join(LEVELS)} or a Resolution")
-        if not isinstance(self.resolution, (str, Resolution)):
-            raise ValueError(f"resolution={self.resolution!r} is invalid: allowed are {', '.join(LEVELS)} or a Resolution")
-        if self.support is not None and self.support not in SUPPORTS:
-            raise ValueError(f"support={self.support!r} is invalid: allowed are {', '.join(SUPPORTS)} or None")
-        if self.metric not in FE_METRICS:
-            raise ValueError(f"metric={self.metric!r} is invalid: allowed are {', '.join(FE_METRICS)}")
-        number("tau", self.tau, low=0.0, low_open=True, unit="mm")
-        integer("flank_samples", self.flank_samples, minimum=3)
-        integer("steps", self.steps)
-        number("tol", self.tol, low=0.0, low_open=True)
-        integer("max_iterations", self.max_iterations)
-        self.material.validate()
-
-    @property
-    def mesh_resolution(self) -> Resolution:
-        return LEVELS[self.resolution] if isinstance(self.resolution, str) else self.resolution
-
-
-class FEBacklash(NamedTuple):
-    """Per-tooth FE results over the quarter's tooth angles φ_k = 2πk/z_f, 0 ≤ φ_k ≤ π/2
-    (shape (T,) each; the last three are scalars). Lengths in mm, angles in rad.
-
-    Fields: ``phi``; ``j_plus``, ``j_minus`` (clearance of the flank facing increasing φ
-    and of the other, by the metric; NaN where not engaged if ``masked``); ``engaged``,
-    ``engaged_plus``, ``engaged_minus`` (radial overlap with the CS band [r_a2, r_f2]);
-    ``overlap``, ``overlap_plus``, ``overlap_minus`` (its signed depth, mm); from the
-    tooth-axis node on r_m: ``w`` = u·e_r, ``v`` = u·e_θ, ``theta_v`` = angle(x) − φ,
-    ``phi1`` = angle(x), ``mu`` (tilt of the deformed neutral-line normal from the radius
-    vector), ``rho`` = |x|; ``residual`` (relative Newton residual ‖F_free‖/F_scale of the
-    last iterate), ``iterations`` (Newton iterates in total), ``scale`` (the support scale
-    s: prescribed values s·w(Θ); 1 for the surface support).
-    """
-
-    phi: jax.Array  # undeformed FS tooth axis angle, rad
-    j_plus: jax.Array  # clearance of the + flank by the metric, mm
-    j_minus: jax.Array  # clearance of the − flank, mm
-    engaged: jax.Array  # both flanks engaged
-    engaged_plus: jax.Array
-    engaged_minus: jax.Array
-    overlap: jax.Array  # signed radial overlap depth of the tooth (both flanks), mm
-    overlap_plus: jax.Array  # mm
-    overlap_minus: jax.Array  # mm
-    w: jax.Array  # u·e_r at the tooth-axis node on r_m, mm
-    v: jax.Array  # u·e_θ there, mm
-    theta_v: jax.Array  # angle(x) − φ there, rad
-    phi1: jax.Array  # angle(x), rad
-    mu: jax.Array  # tilt of the deformed neutral-line normal, rad
-    rho: jax.Array  # |x| of the axis node, mm
-    residual: jax.Array  # () relative Newton residual ‖F_free‖/F_scale of the last iterate
-    iterations: jax.Array  # () Newton iterates in total
-    scale: jax.Array  # () support scale s (prescribed values s·w(Θ); 1 for surface)
+from ._mesh import Resolution, build_mesh, check_design, node_coordinates, validate_inputs
+from ._model import FE
+from ._post import MeshIndex, flank_clearances, neutral
+from ._system import check_support, fe_system, to_global
 
 
 @functools.lru_cache(maxsize=16)
@@ -128,15 +38,16 @@ def _concrete(design) -> bool:
     return not any(isinstance(a, jax.core.Tracer) for a in jax.tree_util.tree_leaves(design))
 
 
-def check_inputs(design, options: Options) -> str:
+def check_inputs(design, options: FE) -> str:
     """Check what ``options`` fixes for ``design`` before any computation (tooth count a
     multiple of 4, the support for its generator); returns the support. One-line errors."""
     validate_inputs(design, options.mesh_resolution)
     return check_support(design, options.support)
 
 
-def backlash(design, options: Options = Options()) -> FEBacklash:
-    """Per-tooth FE clearances and neutral-layer fields of ``design`` (:class:`FEBacklash`).
+def backlash(design, options: FE = FE()) -> Backlash:
+    """Per-tooth FE clearances and neutral-layer fields of ``design`` (a
+    :class:`swgjax.Backlash` over the quarter's tooth angles φ_k = 2πk/z_f, 0 ≤ φ_k ≤ π/2).
 
     The nonlinear (or linear) FE model of the quarter ring, meshed at
     ``options.resolution`` for the design's tooth counts, its nodes placed by the design,
@@ -144,8 +55,8 @@ def backlash(design, options: Options = Options()) -> FEBacklash:
     flanks. Differentiable in every real field of the design (``jax.grad``, ``jacrev``,
     ``jvp``, ``jit``) by the adjoint method. Example::
 
-        b = fem.backlash(swgjax.seed_design(), fem.Options(resolution="coarse"))
-        g = jax.grad(lambda d: jnp.nansum(fem.backlash(d).j_plus))(swgjax.seed_design())
+        b = swgjax.backlash(swgjax.seed_design(), model=swgjax.FE(resolution="coarse"))
+        g = jax.grad(lambda d: jnp.nansum(swgjax.backlash(d, model=swgjax.FE()).j_plus))(swgjax.seed_design())
 
     A concrete design is checked for the FE model first (tooth count a multiple of 4, a
     meshable tooth, positive element Jacobians) with one-line errors, and a Newton
@@ -164,12 +75,12 @@ def backlash(design, options: Options = Options()) -> FEBacklash:
     return _backlash(design, options, support, z, info)
 
 
-def _steps(o: Options) -> int:
-    return o.steps if o.nonlinear else 1
+def _steps(o: FE) -> int:
+    return o.load_steps if o.nonlinear else 1
 
 
 @functools.partial(jax.jit, static_argnums=(1, 2))
-def _backlash(design, o: Options, support: str, z, info) -> FEBacklash:
+def _backlash(design, o: FE, support: str, z, info) -> Backlash:
     """The FE backlash from the converged state (z, info) solved on the host, or (None)
     solved by the Newton program (a traced design)."""
     mesh, system, index = topology(design.z_flex, design.z_circular, design.wave_generator, o.mesh_resolution, support)
@@ -180,8 +91,8 @@ def _backlash(design, o: Options, support: str, z, info) -> FEBacklash:
     neu = neutral(index, X, u)
     engaged = flanks.overlap >= 0
     j = jnp.where(engaged, flanks.j, jnp.nan) if o.masked else flanks.j
-    return FEBacklash(
-        phi=index.phi,
+    return Backlash(
+        phi=jnp.asarray(index.phi),
         j_plus=j[:, 1],
         j_minus=j[:, 0],
         engaged=engaged.all(-1),
@@ -190,8 +101,11 @@ def _backlash(design, o: Options, support: str, z, info) -> FEBacklash:
         overlap=flanks.overlap.min(-1),
         overlap_plus=flanks.overlap[:, 1],
         overlap_minus=flanks.overlap[:, 0],
-        **neu._asdict(),
-        residual=info[0],
-        iterations=info[1],
-        scale=info[2],
+        rho=neu.rho,
+        phi1=neu.phi1,
+        mu=neu.mu,
+        w=neu.w,
+        v=neu.v,
+        theta_v=neu.theta_v,
+        residual=jnp.full(index.phi.shape, info[0]),
     )

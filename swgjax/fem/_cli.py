@@ -21,7 +21,9 @@ from .._cli_common import (
 )
 from .._units import integer
 from ._inp import write_inp
-from ._mesh import LEVELS, Resolution, build_mesh, validate_inputs
+from ._backlash import check_inputs
+from ._mesh import LEVELS, Resolution, build_mesh
+from ._model import FE
 from ._post import rim_von_mises, tooth_results
 from ._report import (
     fem_payload,
@@ -36,7 +38,7 @@ from ._report import (
 )
 from ._solve import Material, solve_linear, solve_nonlinear
 from ._study import deviation_table, run_study, study_supports, verdicts
-from ._system import SUPPORTS, check_support
+from ._system import SUPPORTS
 
 FEM_ARTIFACTS = {
     "fem.json": "per-tooth arrays, mesh, residuals, stress, timings (as --json)",
@@ -58,17 +60,19 @@ VALIDATE_ARTIFACTS = {
 def _add_model_arguments(p, support_help: str) -> None:
     add_design_argument(p)
     p.add_argument("--support", choices=SUPPORTS, help=support_help)
-    p.add_argument("--level", choices=list(LEVELS), default="default", help="mesh refinement level (default: default)")
+    p.add_argument("--resolution", choices=list(LEVELS), default="default", help="mesh refinement level of the FE model (default: default)")
+    add_renamed(p, "--level", "--resolution", takes_value=True)
     for name, text in (
         ("rim", "element layers through the rim (even)"),
         ("height", "element layers along the tooth height"),
         ("tooth", "elements across a half tooth"),
         ("space", "elements across the tooth space at the root"),
     ):
-        p.add_argument(f"--{name}", type=int, metavar="N", help=f"override the level: {text}")
+        p.add_argument(f"--{name}", type=int, metavar="N", help=f"override the resolution: {text}")
     p.add_argument("--E", type=float, default=Material().E, help="Young's modulus, MPa (default 206000)")
     p.add_argument("--nu", type=float, default=Material().nu, help="Poisson's ratio (default 0.3)")
-    p.add_argument("--steps", type=int, default=2, metavar="N", help="load steps of the nonlinear solve (default 2)")
+    p.add_argument("--load-steps", type=int, default=FE().load_steps, metavar="N", help=f"load steps of the nonlinear solve (default {FE().load_steps})")
+    add_renamed(p, "--steps", "--load-steps", takes_value=True)
     add_quiet_argument(p)
 
 
@@ -101,8 +105,8 @@ def register(subparsers) -> None:
         "validate",
         help="FEM (linear and nonlinear) against every analytic method",
         description=(
-            "Theory vs FEM: prints the deviation table, clearance errors and verdicts on the seed's "
-            "claims; writes --json and, with --out, the JSON, the report and the three figures."
+            "Theory vs FEM: prints the deviation table, clearance errors and the verdicts of the "
+            "validation (docs/fem.md); writes --json and, with --out, the JSON, the report and the three figures."
         ),
     )
     _add_model_arguments(
@@ -116,22 +120,27 @@ def register(subparsers) -> None:
     p.set_defaults(func=run_validate)
 
 
+def model_from_args(args) -> FE:
+    """The :class:`swgjax.FE` model of the flags (checked: one-line errors naming them)."""
+    overrides = {k: getattr(args, k) for k in Resolution._fields if getattr(args, k) is not None}
+    resolution = LEVELS[args.resolution]._replace(**overrides) if overrides else args.resolution
+    integer("--load-steps", args.load_steps)
+    return FE(resolution=resolution, support=args.support, load_steps=args.load_steps, material=Material(args.E, args.nu))
+
+
 def _setup(args):
-    """Check every path and argument before any computation; the design, resolution, material."""
+    """Check every path and argument before any computation; the design, the FE model
+    (its support resolved for the design) and the progress."""
     check_outputs(args)
     design = design_from_args(args)
-    check_support(design, args.support)
-    overrides = {k: getattr(args, k) for k in Resolution._fields if getattr(args, k) is not None}
-    resolution = LEVELS[args.level]._replace(**overrides)
-    validate_inputs(design, resolution)
-    material = Material(args.E, args.nu)
-    material.validate()
-    integer("--steps", args.steps)
-    return design, resolution, material, Progress(args.command, args.quiet)
+    model = model_from_args(args)
+    check_inputs(design, model)
+    return design, model, Progress(args.command, args.quiet)
 
 
 def run_fem(args) -> int:
-    design, resolution, material, progress = _setup(args)
+    design, model, progress = _setup(args)
+    resolution, material = model.mesh_resolution, model.material
     report = Report()
     t0 = time.perf_counter()
     mesh = build_mesh(design, resolution)
@@ -143,9 +152,9 @@ def run_fem(args) -> int:
     solutions, results, stress = {}, {}, {}
     for kind in kinds:
         if kind == "linear":
-            sol = solve_linear(mesh, design, material, support=args.support, progress=progress)
+            sol = solve_linear(mesh, design, material, support=model.support, progress=progress)
         else:
-            sol = solve_nonlinear(mesh, design, material, support=args.support, steps=args.steps, progress=progress)
+            sol = solve_nonlinear(mesh, design, material, support=model.support, steps=model.load_steps, progress=progress)
         solutions[kind], timings[kind] = sol, sol.timings["total"]
         with progress.step(f"{kind}: post-processing (tooth clearances, rim stress)"):
             results[kind] = tooth_results(mesh, design, sol.u)
@@ -170,10 +179,11 @@ def run_fem(args) -> int:
 
 
 def run_validate(args) -> int:
-    design, resolution, material, progress = _setup(args)
+    design, model, progress = _setup(args)
+    resolution = model.mesh_resolution
     studies = [
-        run_study(design, resolution, material, support=support, steps=args.steps, progress=progress)
-        for support in study_supports(design, args.support)
+        run_study(design, resolution, model.material, support=support, steps=model.load_steps, progress=progress)
+        for support in study_supports(design, model.support)
     ]
     report = Report()
     s = studies[0].mesh.stats()

@@ -38,7 +38,7 @@ from .._geometry import geometry
 from ._element import batched_cauchy, compiled_von_mises, tables
 
 FLANK_SAMPLES = 33  # samples of the flank window for ``min`` and ``softmin``
-SOFTMIN_TAU = 1e-4  # mm, the softmin temperature (as ``swgjax.Options``)
+SOFTMIN_TAU = 1e-4  # mm, the softmin temperature (as ``swgjax.Analytic``)
 FE_METRICS = ("tip", "min", "softmin")
 
 

@@ -75,7 +75,7 @@ class Solution(NamedTuple):
 @contextlib.contextmanager
 def convergence_errors(prefix: str = ""):
     """Re-raise a Newton failure that reached JAX's runtime from a host callback (under
-    ``jit``/``grad`` of :func:`swgjax.fem.backlash`) as :class:`ConvergenceError`, its
+    ``jit``/``grad`` of :func:`swgjax.backlash` with a :class:`swgjax.FE` model) as :class:`ConvergenceError`, its
     message (with the history) prefixed by ``prefix``."""
     quiet = [logging.getLogger(n) for n in ("jax._src.debugging", "jax._src.callback")]
     levels = [q.level for q in quiet]
@@ -83,7 +83,7 @@ def convergence_errors(prefix: str = ""):
         q.setLevel(logging.CRITICAL)
     try:
         yield
-    except ConvergenceError as e:  # raised directly (a concrete fem.backlash inside)
+    except ConvergenceError as e:  # raised directly (the FE model on a concrete design inside)
         if not prefix:
             raise
         raise ConvergenceError(prefix + e.message, e.history) from None

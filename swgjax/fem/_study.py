@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._backlash import backlash
-from .._options import PRESETS, Options
+from .._analytic_model import PRESETS, Analytic
 from .._geometry import geometry
 from .._units import UM
 from ._mesh import build_mesh
@@ -67,11 +67,11 @@ def analytic(design, phi, *, like_for_like: bool = True) -> dict:
     rm = float(geometry(design, np).rm)
     out = {}
     for name, (positioning, metric) in PRESETS.items():
-        own = backlash(design, phi, Options(name))
+        own = backlash(design, phi, Analytic(name))
         if metric == "min":
             mn = own
         elif like_for_like:
-            mn = backlash(design, phi, Options(f"{positioning}:min"))
+            mn = backlash(design, phi, Analytic(f"{positioning}:min"))
         else:
             mn = own._replace(j_plus=np.full(np.shape(phi), np.nan), j_minus=np.full(np.shape(phi), np.nan))
         rho, phi1 = np.asarray(own.rho), np.asarray(own.phi1)

@@ -29,7 +29,7 @@ def _hinge(x, width):
 
 def reference_teeth(params: dict, objective: Objective):
     """(phi, j₊, j₋, overlap₊, overlap₋) in µm, unmasked, by the numpy reference."""
-    positioning, metric = objective.options.method.split(":")
+    positioning, metric = objective.model.method.split(":")
     if metric != "softmin":
         raise ValueError(f"the reference objective supports the softmin metric only, not {metric!r}")
     geo = ref.geometry(params)
@@ -49,10 +49,10 @@ def reference_teeth(params: dict, objective: Objective):
             out[row + 2, k] = min(rp(b) - ra2, rf2 - rp(a)) * 1e3
             lo = a if rp(a) >= ra2 else (optimize.brentq(lambda r: rp(r) - ra2, a, b, xtol=1e-14) if rp(b) >= ra2 else b)
             hi = b if rp(b) <= rf2 else optimize.brentq(lambda r: rp(r) - rf2, a, b, xtol=1e-14)
-            r = np.linspace(lo, max(hi, lo), objective.options.flank_samples)
+            r = np.linspace(lo, max(hi, lo), objective.model.flank_samples)
             r_p, theta = ref.flank_point(r, s, rho, phi1, mu, params, geo)
             g = ref.clearance(r_p, theta, s, phi * zf / zb, params, geo)
-            out[row, k] = -objective.options.tau * special.logsumexp(-g / objective.options.tau) * 1e3
+            out[row, k] = -objective.model.tau * special.logsumexp(-g / objective.model.tau) * 1e3
     return out
 
 

@@ -1,9 +1,10 @@
-"""How the backlash is computed: one hashable options object for every entry point.
+"""The analytic clearance model: the closed-form kinematics of docs/theory.md §3–§5.
 
-:class:`Options` is static configuration (strings, counts, flags and the softmin
-temperature): it is hashed into the compile cache, so equal options reuse compiled code.
-Pass it as it is to :func:`swgjax.backlash`, :func:`swgjax.sweep`,
-:func:`swgjax.tolerance_study` and the optimizer.
+:class:`Analytic` is one of the clearance models every study takes (the other is the FE
+model, :class:`swgjax.FE`). It is static configuration (strings, counts, flags and the
+softmin temperature), hashed into the compile cache, so equal models reuse compiled code.
+The settings every model shares have one name: ``metric``, ``flank_samples``, ``tau`` and
+``masked``; the rest are the analytic model's own solver settings.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ PRESETS = {
     "displacement": ("displacement", "tip"),
     "arclength": ("arclength", "min"),
 }
-"""The seed's four methods as (positioning, metric)."""
+"""The four named methods of docs/theory.md as (positioning, metric)."""
 
 
 def parse_method(method: str) -> tuple[str, str]:
@@ -42,8 +43,8 @@ def parse_method(method: str) -> tuple[str, str]:
 
 
 @dataclasses.dataclass(frozen=True)
-class Options:
-    """Settings of the backlash computation (static, hashable).
+class Analytic:
+    """The analytic clearance model and its settings (static, hashable).
 
     Attributes:
         method: a preset (``ivanov``, ``shen``, ``displacement``, ``arclength``) or
@@ -61,7 +62,7 @@ class Options:
             the engagement boundary, but not a clearance): for smooth objectives.
 
     Example:
-        >>> swgjax.backlash(design, options=swgjax.Options("shen", flank_samples=64))
+        >>> swgjax.backlash(design, model=swgjax.Analytic("shen", flank_samples=64))
     """
 
     method: str = "arclength"
@@ -93,7 +94,7 @@ class Options:
         return parse_method(self.method)[1]
 
     @classmethod
-    def from_dict(cls, values: dict, where: str = "options") -> Options:
-        """Options from a config table (unknown keys are an error naming ``where``)."""
+    def from_dict(cls, values: dict, where: str = "model") -> Analytic:
+        """The model of a config table (unknown keys are an error naming ``where``)."""
         known_keys(values, [f.name for f in dataclasses.fields(cls)], where)
         return cls(**values)

@@ -1,0 +1,54 @@
+"""The clearance models as config tables: ``[model] kind = "analytic" | "fem"`` and its
+settings, one reader for every command and study."""
+
+from __future__ import annotations
+
+from ._analytic_model import Analytic
+
+KINDS = ("analytic", "fem")
+"""The clearance models: :class:`swgjax.Analytic` and :class:`swgjax.FE`."""
+
+
+def model_kind(model) -> str:
+    """``analytic`` or ``fem``: the kind of a clearance model."""
+    if isinstance(model, Analytic):
+        return "analytic"
+    from .fem._model import FE
+
+    if isinstance(model, FE):
+        return "fem"
+    raise TypeError(f"model={model!r} is invalid: allowed is a swgjax.Analytic or a swgjax.FE")
+
+
+def model_from_table(table: dict, where: str = "[model]", kinds=KINDS):
+    """The clearance model of a ``[model]`` table: ``kind`` (default ``analytic``, one of
+    ``kinds``) and the settings of that model (:meth:`swgjax.Analytic.from_dict`,
+    :meth:`swgjax.FE.from_dict`). One-line errors name ``where`` and the key."""
+    if not isinstance(table, dict):
+        raise ValueError(f"{where} must be a table")
+    values = dict(table)
+    kind = values.pop("kind", "analytic")
+    if kind not in kinds:
+        raise ValueError(f"{where} kind={kind!r} is invalid: allowed are " + ", ".join(map(repr, kinds)))
+    if kind == "analytic":
+        return Analytic.from_dict(values, where)
+    from .fem._model import FE
+
+    return FE.from_dict(values, where)
+
+
+def renamed_table(values: dict, old: str, new: str, where: str = "") -> None:
+    """A one-line error if a config has the table ``[old]``, renamed ``[new]``."""
+    if old in values:
+        raise ValueError(f"{where}[{old}] is renamed [{new}]: write its keys there")
+
+
+def refuse_keywords(function: str, given: dict) -> None:
+    """A one-line ``TypeError`` for keywords ``function`` does not take; ``options`` names
+    its new spelling ``model``. For signatures that end in ``**given``."""
+    if not given:
+        return
+    name = next(iter(given))
+    if name == "options":
+        raise TypeError(f"{function}() got the keyword 'options': it is renamed model=")
+    raise TypeError(f"{function}() got an unexpected keyword argument {name!r}")
