@@ -57,11 +57,11 @@ def _solution_map(system, material, nonlinear: bool, steps: int, tol: float, max
     """The custom-JVP function design ↦ (z*, info) of one static configuration."""
     factors = _Factorizations()
 
-    def host_linear(trans, z, F, ke, mask, g, theta, b):  # scipy only: no JAX in a callback
-        z, F, ke, mask, g, theta, b = (np.asarray(a) for a in (z, F, ke, mask, g, theta, b))
+    def host_linear(trans, z, F, ke, mask, g, theta, gauge, b):  # scipy only: no JAX in a callback
+        z, F, ke, mask, g, theta, gauge, b = (np.asarray(a) for a in (z, F, ke, mask, g, theta, gauge, b))
 
         def make():
-            return spla.splu(tangent(State(F, 0.0, mask, g, theta, ke), system, material), permc_spec=PERMUTATION)
+            return spla.splu(tangent(State(F, 0.0, mask, g, theta, ke, gauge), system, material), permc_spec=PERMUTATION)
 
         return factors.get(z, make).solve(b, trans="T" if trans else "N")
 
@@ -91,7 +91,7 @@ def _solution_map(system, material, nonlinear: bool, steps: int, tol: float, max
 
     def tangent_of(design, d_design, z):
         """ż = −(∂F/∂z)⁻¹ (∂F/∂p) ṗ at the converged z (module docstring)."""
-        F, _, mask, g, theta, ke = element_state(z, design, system, material, nonlinear, 1.0)
+        F, _, mask, g, theta, ke, gauge = element_state(z, design, system, material, nonlinear, 1.0)
 
         def residual_of(z_, design_):
             return residual(z_, design_, system, material, nonlinear)
@@ -105,7 +105,7 @@ def _solution_map(system, material, nonlinear: bool, steps: int, tol: float, max
             def solve(_, b):
                 fn = functools.partial(host_linear, trans)
                 out = jax.ShapeDtypeStruct(b.shape, b.dtype)
-                return jax.pure_callback(fn, out, z, F, ke, mask, g, theta, b, vmap_method="sequential")
+                return jax.pure_callback(fn, out, z, F, ke, mask, g, theta, gauge, b, vmap_method="sequential")
 
             return solve
 
@@ -133,7 +133,7 @@ def _solution_map(system, material, nonlinear: bool, steps: int, tol: float, max
 
 
 def solution(design, system, material, nonlinear: bool, steps: int = 2, tol: float = 1e-10, max_iterations: int = 20, z=None, info=None):
-    """(z* (2N + 1,), info (3,)) of ``design`` (may be traced); see :data:`INFO`.
+    """(z* (n,), info (3,)) of ``design`` (may be traced); see :data:`INFO`.
 
     Differentiable with respect to every real field of the design by the adjoint method
     (module docstring). With ``z``, ``info`` (a converged state solved on the host for

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
+import numbers
 from typing import NamedTuple
 
 import jax
@@ -19,7 +21,7 @@ import jax.numpy as jnp
 from .._design import Design
 from .._units import integer, number
 from ._adjoint import host_newton_state, solution
-from ._mesh import LEVELS, Resolution, build_mesh, check_design, node_coordinates, validate_inputs
+from ._mesh import LEVELS, Resolution, build_mesh, check_design, layout, node_coordinates, validate_inputs
 from ._post import FE_METRICS, FLANK_SAMPLES, SOFTMIN_TAU, MeshIndex, flank_clearances, neutral
 from ._solve import Material
 from ._system import SUPPORTS, check_support, fe_system, to_global
@@ -80,8 +82,10 @@ class Options:
 
 
 class FEBacklash(NamedTuple):
-    """Per-tooth FE results over the quarter's tooth angles φ_k = 2πk/z_f, 0 ≤ φ_k ≤ π/2
-    (shape (T,) each; the last three are scalars). Lengths in mm, angles in rad.
+    """Per-tooth FE results over the modelled tooth angles φ_k = Θ_k = 2πk/z_f + δ: for
+    δ = 0 and δ = π/z_f those with 0 ≤ φ_k ≤ π/2 (the quarter), otherwise the z_f/2 of the
+    half ring, −π/2 ≤ φ_k < π/2, ascending (shape (T,) each; the last three are scalars).
+    Lengths in mm, angles in rad. Each tooth meets its CS space centred at φ_k z_f/z_b.
 
     Fields: ``phi``; ``j_plus``, ``j_minus`` (clearance of the flank facing increasing φ
     and of the other, by the metric; NaN where not engaged if ``masked``); ``engaged``,
@@ -115,13 +119,27 @@ class FEBacklash(NamedTuple):
 
 
 @functools.lru_cache(maxsize=16)
-def topology(z_flex: int, z_circular: int, wave_generator: str, resolution: Resolution, support: str):
+def topology(z_flex: int, z_circular: int, wave_generator: str, resolution: Resolution, support: str, offset: float = 0.0, half_ring: bool = False):
     """(mesh, system, index) of one static configuration, meshed at the seed's real
-    fields; :func:`node_coordinates` moves the nodes to any design with these counts."""
+    fields; :func:`node_coordinates` moves the nodes to any design with these counts.
+    ``offset`` δ (rad, checked) places the teeth at 2πk/z_f + δ; ``half_ring`` models the
+    half ring also at δ = 0 and π/z_f (where the quarter is exact: for tests)."""
     reference = Design.unchecked(z_flex=z_flex, z_circular=z_circular, wave_generator=wave_generator)
     with jax.ensure_compile_time_eval():  # concrete even when first asked for under a trace
-        mesh = build_mesh(reference, resolution)
+        mesh = build_mesh(reference, resolution, layout=layout(z_flex, offset, half_ring))
         return mesh, fe_system(mesh, support), MeshIndex.of(mesh)
+
+
+def check_offset(offset, z_flex: int) -> float:
+    """The tooth offset δ as a float, rad; a one-line ``ValueError`` unless it is a
+    concrete real number with 0 ≤ δ < 2π/z_f."""
+    pitch = 2 * math.pi / z_flex
+    allowed = f"allowed is a concrete float with 0 <= offset < 2*pi/z_flex = {pitch:.9g} rad"
+    if isinstance(offset, bool) or not isinstance(offset, numbers.Real):
+        raise ValueError(f"offset={offset!r} is invalid: {allowed}")
+    if not (math.isfinite(offset) and 0.0 <= offset < pitch):
+        raise ValueError(f"offset={float(offset)!r} rad is invalid: {allowed}")
+    return float(offset)
 
 
 def _concrete(design) -> bool:
@@ -135,13 +153,15 @@ def check_inputs(design, options: Options) -> str:
     return check_support(design, options.support)
 
 
-def backlash(design, options: Options = Options()) -> FEBacklash:
+def backlash(design, options: Options = Options(), offset: float = 0.0) -> FEBacklash:
     """Per-tooth FE clearances and neutral-layer fields of ``design`` (:class:`FEBacklash`).
 
-    The nonlinear (or linear) FE model of the quarter ring, meshed at
-    ``options.resolution`` for the design's tooth counts, its nodes placed by the design,
-    supported by ``options.support``; clearances by ``options.metric`` over the deformed
-    flanks. Differentiable in every real field of the design (``jax.grad``, ``jacrev``,
+    The nonlinear (or linear) FE model of the ring with its teeth at Θ_k = 2πk/z_f +
+    ``offset`` (δ, rad, a concrete float with 0 ≤ δ < 2π/z_f; static): the quarter ring
+    for δ = 0 and δ = π/z_f, the π-tied half ring otherwise (docs/fem.md, "The FE at any
+    WG angle"). Meshed at ``options.resolution`` for the design's tooth counts, its nodes
+    placed by the design, supported by ``options.support``; clearances by
+    ``options.metric`` over the deformed flanks. Differentiable in every real field of the design (``jax.grad``, ``jacrev``,
     ``jvp``, ``jit``) by the adjoint method. Example::
 
         b = fem.backlash(swgjax.seed_design(), fem.Options(resolution="coarse"))
@@ -153,29 +173,35 @@ def backlash(design, options: Options = Options()) -> FEBacklash:
     its solve, and a failure comes as JAX's runtime error naming ConvergenceError
     (:func:`convergence_errors` turns it back into one).
     """
+    return _backlash_at(design, options, check_offset(offset, design.z_flex), False)
+
+
+def _backlash_at(design, options: Options, offset: float, half_ring: bool) -> FEBacklash:
+    """:func:`backlash` at the checked ``offset``; ``half_ring`` forces the half ring."""
     support = check_inputs(design, options)
+    lay = layout(design.z_flex, offset, half_ring)
     resolution = options.mesh_resolution
-    mesh, system, index = topology(design.z_flex, design.z_circular, design.wave_generator, resolution, support)
+    mesh, system, index = topology(design.z_flex, design.z_circular, design.wave_generator, resolution, support, *lay)
     if not _concrete(design):
-        return _backlash(design, options, support, None, None)
+        return _backlash(design, options, support, lay, None, None)
     check_design(design, mesh)
     o = options
     z, info = host_newton_state(design, system, o.material, o.nonlinear, _steps(o), o.tol, o.max_iterations)
-    return _backlash(design, options, support, z, info)
+    return _backlash(design, options, support, lay, z, info)
 
 
 def _steps(o: Options) -> int:
     return o.steps if o.nonlinear else 1
 
 
-@functools.partial(jax.jit, static_argnums=(1, 2))
-def _backlash(design, o: Options, support: str, z, info) -> FEBacklash:
-    """The FE backlash from the converged state (z, info) solved on the host, or (None)
-    solved by the Newton program (a traced design)."""
-    mesh, system, index = topology(design.z_flex, design.z_circular, design.wave_generator, o.mesh_resolution, support)
+@functools.partial(jax.jit, static_argnums=(1, 2, 3))
+def _backlash(design, o: Options, support: str, lay, z, info) -> FEBacklash:
+    """The FE backlash of the layout ``lay`` from the converged state (z, info) solved on
+    the host, or (None) solved by the Newton program (a traced design)."""
+    mesh, system, index = topology(design.z_flex, design.z_circular, design.wave_generator, o.mesh_resolution, support, *lay)
     z, info = solution(design, system, o.material, o.nonlinear, _steps(o), o.tol, o.max_iterations, z, info)
     X = node_coordinates(design, system.recipe)
-    u = to_global(z[:-1], X, system)
+    u = to_global(z[: system.n_dofs], X, system)
     flanks = flank_clearances(design, X + u, index, o.metric, o.flank_samples, o.tau)
     neu = neutral(index, X, u)
     engaged = flanks.overlap >= 0

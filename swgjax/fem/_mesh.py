@@ -1,23 +1,34 @@
-"""Structured mesh of the quarter flexspline ring with involute teeth (formulation §7).
+"""Structured mesh of a sector of the flexspline ring with involute teeth (formulation §7).
 
 Frame: the wave-generator frame S_w, polar angle Θ from +y toward +x, so the point
-(r, Θ) is r·(sin Θ, cos Θ). The quarter 0 ≤ Θ ≤ π/2 runs from the major axis (+y, Θ = 0,
-where x = 0) to the minor axis (+x, Θ = π/2, where y = 0).
+(r, Θ) is r·(sin Θ, cos Θ); the major axis at Θ = 0. The teeth sit at
+Θ_k = 2πk/z_f + δ (δ = ``Layout.offset``, 0 ≤ δ < 2π/z_f). The modelled sector
+(:func:`sector`) is
+
+- for δ = 0 the quarter 0 ≤ Θ ≤ π/2, both faces symmetry lines through tooth axes
+  (half teeth on them);
+- for δ = π/z_f the same quarter, both faces symmetry lines through tooth-space centres
+  (half spaces on them);
+- otherwise (or when asked: ``Layout.half_ring``) the half ring Θ_c ≤ Θ ≤ Θ_c + π, cut
+  through tooth-space centres, Θ_c = Θ_0 − π/z_f with Θ_0 the first tooth in
+  [−π/2, −π/2 + 2π/z_f); its two faces are tied by u(Θ + π) = −u(Θ) (``Mesh.tie``).
 
 Blocks, all meshed with 8-node serendipity quadrilaterals on a polar grid:
 
 - the rim r_in ≤ r ≤ r_f1, ``rim`` element layers (even, so that r_m = (r_in + r_f1)/2
   is a node line);
-- per tooth k (axis at φ_k = 2πk/z_f) and side s = ±1, a half-tooth block from the axis to
+- per tooth k (axis at φ_k = Θ_k) and side s = ±1, a half-tooth block from the axis to
   the involute flank, ``tooth`` elements across and ``height`` along r_f1 ≤ r ≤ r_a1. The
   node at local radius r and fraction f ∈ [0, 1] is at polar (r, φ_k + s f δ_1(r)), with
   δ_1 the FS half-angle of :func:`swgjax._profiles.fs_half_angle` (below r_b1 it is
   constant: a radial flank). Flank and tip-corner nodes therefore lie exactly on the
   FS profile; the tip land is the arc r = r_a1;
-- the tooth space at the root, ``space`` elements across, which exists in the rim only.
-  There is no root fillet.
+- the tooth space at the root, ``space`` elements across, which exists in the rim only;
+  a space halved by a face has ⌈space/2⌉ elements in its half (so that its centre is a
+  node column). There is no root fillet.
 
-The half teeth on the symmetry lines are tooth 0 (side + only) and tooth z_f/4 (side −).
+For δ = 0 the half teeth on the symmetry lines are tooth 0 (side + only) and tooth z_f/4
+(side −); the other sectors have whole teeth only.
 
 Every node has a *recipe*: r = a_in·r_in + a_f·r_f1 + a_a·r_a1 and
 Θ = c_0 + c_root·δ_1(r_f1) + c_flank·δ_1(r), with constant coefficients. The topology is
@@ -56,16 +67,54 @@ LEVELS = {
 """The three refinement levels of the convergence study; ``default`` meets the speed target."""
 
 
+class Layout(NamedTuple):
+    """Which sector of the ring is modelled (static): the tooth offset δ and the model."""
+
+    offset: float = 0.0  # δ, rad: tooth k at Θ_k = 2πk/z_f + δ, 0 ≤ δ < 2π/z_f
+    half_ring: bool = False  # the π-tied half ring (forced unless δ ∈ {0, π/z_f})
+
+
+def layout(z_flex: int, offset: float = 0.0, half_ring: bool = False) -> Layout:
+    """The :class:`Layout` of teeth at Θ_k = 2πk/z_f + ``offset`` (rad, already checked):
+    the quarter for δ = 0 and δ = π/z_f (within 1e-12 rad, snapped onto them) unless
+    ``half_ring``, else the half ring."""
+    half_pitch = math.pi / z_flex
+    for special in (0.0, half_pitch):
+        if abs(offset - special) <= 1e-12:
+            return Layout(special, bool(half_ring))
+    return Layout(float(offset), True)
+
+
+class Sector(NamedTuple):
+    """The angular extent of a :class:`Layout` (static numbers, rad)."""
+
+    phi: np.ndarray  # (T,) tooth axis angles Θ_k in the sector, ascending
+    start: float  # Θ of the first face
+    span: float  # the sector's angle: π/2 (quarter) or π (half ring)
+    axis_faces: bool  # the faces run through tooth axes (half teeth), else through space centres
+
+
+def sector(z_flex: int, lay: Layout) -> Sector:
+    """The :class:`Sector` of ``lay`` for z_f = ``z_flex`` teeth (a multiple of 4)."""
+    pitch = 2 * math.pi / z_flex
+    if lay.half_ring:
+        phi = pitch * np.arange(-(z_flex // 4), z_flex // 4) + lay.offset
+        return Sector(phi, float(phi[0] - pitch / 2), math.pi, False)
+    if lay.offset == 0.0:
+        return Sector(pitch * np.arange(z_flex // 4 + 1), 0.0, math.pi / 2, True)
+    return Sector(pitch * np.arange(z_flex // 4) + lay.offset, 0.0, math.pi / 2, False)
+
+
 class Mesh(NamedTuple):
-    """A quarter-ring mesh with its boundary sets (node ids index ``nodes``)."""
+    """A sector mesh with its boundary sets (node ids index ``nodes``)."""
 
     nodes: np.ndarray  # (N, 2) undeformed coordinates in S_w, mm
     elements: np.ndarray  # (E, 8) node ids, CPS8 order
     tooth_of: np.ndarray  # (E,) tooth index of the element, −1 for the rim
     inner: np.ndarray  # node ids on r = r_in (the wave-generator contact), by angle
-    sym_x: np.ndarray  # node ids on Θ = 0 (x = 0, u_x = 0)
-    sym_y: np.ndarray  # node ids on Θ = π/2 (y = 0, u_y = 0)
-    phi: np.ndarray  # (T,) tooth axis angles φ_k, rad, T = z_f/4 + 1
+    sym_x: np.ndarray  # node ids on Θ = 0 (x = 0, u_x = 0); none in the half ring
+    sym_y: np.ndarray  # node ids on Θ = π/2 (y = 0, u_y = 0); none in the half ring
+    phi: np.ndarray  # (T,) tooth axis angles φ_k, rad (T = z_f/4 + 1 for δ = 0)
     neutral: np.ndarray  # node ids on r = r_m by angle (2·n + 1: corner, mid, corner, ...)
     axis: np.ndarray  # (T,) positions in ``neutral`` of the tooth-axis nodes at r_m
     tip: np.ndarray  # (T, 2) tip-corner node ids [side −, side +]; −1 if not modelled
@@ -73,6 +122,8 @@ class Mesh(NamedTuple):
     recipe: np.ndarray  # (N, 6) [a_in, a_f, a_a, c_0, c_root, c_flank] of node_coordinates
     resolution: Resolution
     teeth: bool  # False for the plain ring (rim only)
+    layout: Layout = Layout()
+    tie: np.ndarray = np.zeros((0, 2), int)  # (K, 2) [node on Θ_c, node on Θ_c + π]: u₂ = −u₁
 
     def stats(self) -> dict:
         """Counts for reports: nodes, elements, dofs, teeth and the resolution."""
@@ -169,17 +220,27 @@ def _check_tooth(delta, g, pitch) -> float:
     return d_root
 
 
-def _angular_stations(phi, f_tooth, f_space) -> tuple[np.ndarray, np.ndarray]:
-    """(c_0, c_root) of the rim's node columns, Θ = 0 … π/2 (corners and midsides): per
-    pitch the half tooth after φ_k, the tooth space at the root, the half tooth before
-    φ_{k+1}; the root half-angle δ_1(r_f1) enters with the factor c_root."""
-    c0, c_root = [np.zeros(1)], [np.zeros(1)]
-    pitch = phi[1] - phi[0]
+def _angular_stations(sec: Sector, pitch, f_tooth, f_space, half: int) -> tuple[np.ndarray, np.ndarray]:
+    """(c_0, c_root) of the rim's node columns from face to face (corners and midsides):
+    per pitch the half tooth after φ_k, the tooth space at the root, the half tooth before
+    φ_{k+1}; on faces through space centres a half space of ``half`` elements and a half
+    tooth before the first and after the last tooth. The root half-angle δ_1(r_f1)
+    enters with the factor c_root."""
+    phi = sec.phi
+    c0, c_root = [np.zeros(1) + phi[0]], [np.zeros(1)]
+    if not sec.axis_faces:
+        f = np.linspace(0.5, 1.0, 2 * half + 1)
+        c0 = [phi[0] - pitch + pitch * f, np.full(len(f_tooth) - 1, phi[0])]
+        c_root = [1 - 2 * f, -f_tooth[::-1][1:]]
     for k in range(len(phi) - 1):
         c0 += [np.full(len(f_tooth) - 1, phi[k]), phi[k] + pitch * f_space[1:], np.full(len(f_tooth) - 1, phi[k + 1])]
         c_root += [f_tooth[1:], 1 - 2 * f_space[1:], -f_tooth[::-1][1:]]
+    if not sec.axis_faces:
+        f = np.linspace(0.0, 0.5, 2 * half + 1)[1:]
+        c0 += [np.full(len(f_tooth) - 1, phi[-1]), phi[-1] + pitch * f]
+        c_root += [f_tooth[1:], 1 - 2 * f]
     c0, c_root = np.concatenate(c0), np.concatenate(c_root)
-    c0[-1] = math.pi / 2
+    c0[0], c0[-1] = sec.start, sec.start + sec.span  # the faces exactly (c_root is 0 there)
     return c0, c_root
 
 
@@ -190,8 +251,9 @@ def _rim_block(table: _NodeTable, c0, c_root, rim: int) -> tuple[np.ndarray, np.
     return rim_ids, _block_elements(rim_ids)
 
 
-def _tooth_blocks(table: _NodeTable, phi, f_tooth, height: int):
-    """Elements, tooth index per element, tip-corner and flank-edge node ids of the half teeth.
+def _tooth_blocks(table: _NodeTable, phi, f_tooth, height: int, axis_faces: bool):
+    """Elements, tooth index per element, tip-corner and flank-edge node ids of the half
+    teeth (with ``axis_faces`` the outer halves of the first and last tooth are not modelled).
 
     The root row of each block is on r_f1, so it shares the rim's nodes.
     """
@@ -202,7 +264,7 @@ def _tooth_blocks(table: _NodeTable, phi, f_tooth, height: int):
     t = np.linspace(0.0, 1.0, 2 * height + 1)[None, :]
     for k in range(n_teeth):
         for col, side in ((0, -1.0), (1, 1.0)):
-            if (k == 0 and side < 0) or (k == n_teeth - 1 and side > 0):
+            if axis_faces and ((k == 0 and side < 0) or (k == n_teeth - 1 and side > 0)):
                 continue
             frac = f_tooth if side > 0 else f_tooth[::-1]  # ξ runs toward increasing angle
             ids = table.add(_recipe(a_f=1 - t, a_a=t, c0=phi[k], c_flank=side * frac[:, None]))
@@ -224,8 +286,9 @@ def _renumbering(table: _NodeTable, elements: np.ndarray):
     return np.array(table.recipes)[used], new
 
 
-def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: bool = True) -> Mesh:
-    """Mesh the quarter FS ring of ``design`` (concrete, unbatched) at ``resolution``.
+def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: bool = True, layout: Layout = Layout()) -> Mesh:
+    """Mesh the sector of ``layout`` (default the quarter of δ = 0) of the FS ring of
+    ``design`` (concrete, unbatched) at ``resolution``.
 
     ``teeth=False`` meshes the plain rim r_in…r_f1 (same angular grid), for ring checks.
     Raises ``ValueError`` for invalid input and for any element with a non-positive
@@ -235,7 +298,8 @@ def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: boo
     g = geometry(design, np)
     g = type(g)(*(float(x) for x in g))
     pitch = 2 * math.pi / design.z_flex
-    phi = pitch * np.arange(design.z_flex // 4 + 1)
+    sec = sector(design.z_flex, layout)
+    phi = sec.phi
     res = resolution
 
     def delta(r):
@@ -243,14 +307,14 @@ def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: boo
 
     _check_tooth(delta, g, pitch)
     f_tooth = np.linspace(0.0, 1.0, 2 * res.tooth + 1)
-    c0, c_root = _angular_stations(phi, f_tooth, np.linspace(0.0, 1.0, 2 * res.space + 1))
+    c0, c_root = _angular_stations(sec, pitch, f_tooth, np.linspace(0.0, 1.0, 2 * res.space + 1), -(-res.space // 2))
     table = _NodeTable(design)
     rim_ids, rim_elements = _rim_block(table, c0, c_root, res.rim)
     elements, tooth_of = [rim_elements], [np.full(len(rim_elements), -1)]
     tip = np.full((len(phi), 2), -1)
     flank = np.full((len(phi), 2, res.height, 3), -1)
     if teeth:
-        blocks, owners, tip, flank = _tooth_blocks(table, phi, f_tooth, res.height)
+        blocks, owners, tip, flank = _tooth_blocks(table, phi, f_tooth, res.height, sec.axis_faces)
         elements += blocks
         tooth_of += owners
 
@@ -264,13 +328,15 @@ def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: boo
     def renumber(ids):
         return np.where(ids >= 0, new[np.maximum(ids, 0)], -1)
 
+    none = np.zeros(0, int)
+    half = layout.half_ring
     return Mesh(
         nodes=nodes,
         elements=elements,
         tooth_of=tooth_of,
         inner=renumber(rim_ids[:, 0]),
-        sym_x=np.flatnonzero(np.abs(nodes[:, 0]) < 1e-9),
-        sym_y=np.flatnonzero(np.abs(nodes[:, 1]) < 1e-9),
+        sym_x=none if half else np.flatnonzero(np.abs(nodes[:, 0]) < 1e-9),
+        sym_y=none if half else np.flatnonzero(np.abs(nodes[:, 1]) < 1e-9),
         phi=phi,
         neutral=renumber(rim_ids[:, res.rim]),
         axis=np.searchsorted(c0 + c_root * float(delta(g.rf1)), phi - 1e-12),
@@ -279,6 +345,8 @@ def build_mesh(design, resolution: Resolution = LEVELS["default"], *, teeth: boo
         resolution=res,
         recipe=recipe,
         teeth=teeth,
+        layout=layout,
+        tie=renumber(np.stack([rim_ids[0], rim_ids[-1]], -1)) if half else np.zeros((0, 2), int),
     )
 
 

@@ -20,8 +20,9 @@ differentiable (the FE backlash differentiates them):
   neutral line, whose tangent is the mean of the unit tangents of the two quadratic r_m
   edges meeting at the node (on a symmetry line, the edge and its mirror image).
 
-A half tooth on a symmetry line has one modelled flank; the other is its mirror image:
-x → −x at Θ = 0, y → −y at Θ = π/2.
+A half tooth on a symmetry line (the quarter of δ = 0) has one modelled flank; the other
+is its mirror image: x → −x at Θ = 0, y → −y at Θ = π/2. The other sectors have whole
+teeth only.
 """
 
 from __future__ import annotations
@@ -92,11 +93,12 @@ def _edge_tangent(p, t):
 _MIRROR = (np.array([-1.0, 1.0]), np.array([1.0, -1.0]))  # across Θ = 0, across Θ = π/2
 
 
-def _with_mirrors(a, last):
+def _with_mirrors(a, tip):
     """a (T, 2, ...) of [side −, side +] with the missing sides of the symmetry-line half
-    teeth (tooth 0 side −, tooth ``last`` side +) filled by the mirror images."""
-    a = a.at[0, 0].set(a[0, 1] * _MIRROR[0])
-    return a.at[last, 1].set(a[last, 0] * _MIRROR[1])
+    teeth (tooth 0 side − on Θ = 0, the last tooth's side + on Θ = π/2; those whose
+    ``tip`` (T, 2) id is −1) filled by the mirror images."""
+    a = a.at[0, 0].set(jnp.where(tip[0, 0] < 0, a[0, 1] * _MIRROR[0], a[0, 0]))
+    return a.at[-1, 1].set(jnp.where(tip[-1, 1] < 0, a[-1, 0] * _MIRROR[1], a[-1, 1]))
 
 
 class _Flank:
@@ -157,14 +159,13 @@ def flank_clearances(design, x, mesh: MeshIndex, metric: str = "min", samples: i
     (``tip``, ``min`` or ``softmin``; ``tau`` in mm)."""
     geom = geometry(design)
     phi = jnp.asarray(mesh.phi)
-    last = len(mesh.phi) - 1
     side = jnp.array([-1.0, 1.0])
     if metric == "tip":
-        tips = _with_mirrors(x[jnp.maximum(mesh.tip, 0)], last)  # (T, 2, 2)
+        tips = _with_mirrors(x[jnp.maximum(mesh.tip, 0)], mesh.tip)  # (T, 2, 2)
         g, _ = clearance(design, tips[..., 0], tips[..., 1], phi[:, None], side)
         r = radius(tips[..., 0], tips[..., 1])
         return Flanks(g, jnp.minimum(r - geom.ra2, geom.rf2 - r))
-    edges = _with_mirrors(x[jnp.maximum(mesh.flank, 0)], last)  # (T, 2, H, 3, 2)
+    edges = _with_mirrors(x[jnp.maximum(mesh.flank, 0)], mesh.tip)  # (T, 2, H, 3, 2)
     one = functools.partial(_flank_clearance, design, geom, metric=metric, samples=samples, tau_s=tau)
     per_side = jax.vmap(lambda e, p: jax.vmap(lambda ee, s: one(ee, p, s))(e, side))
     j, overlap = per_side(edges, phi)
@@ -183,16 +184,17 @@ def neutral(mesh: MeshIndex, X, u) -> Neutral:
     v = jnp.sum(u[ids] * et, -1)
     p = x[ids]
     phi1 = _angle(p)
+    on_face = (mesh.axis[0] == 0, mesh.axis[-1] == len(line) - 1)  # axis on a symmetry line
     sides = []
-    for t_end, offset, missing in ((1.0, -2, 0), (-1.0, 0, -1)):  # edge ending / starting at the node
+    for t_end, offset, missing, face in ((1.0, -2, 0, on_face[0]), (-1.0, 0, -1, on_face[1])):  # edge ending / starting at the node
         idx = jnp.clip(mesh.axis[:, None] + offset + jnp.arange(3), 0, len(line) - 1)
         d = _edge_tangent(x[line[idx]], t_end)
-        d = d.at[missing].set(1.0)  # no edge beyond a symmetry line (replaced below): not 0/0
+        d = d.at[missing].set(jnp.where(face, 1.0, d[missing]))  # no edge beyond a symmetry line (replaced below): not 0/0
         sides.append(d / radius(d[:, 0], d[:, 1])[:, None])
     # On a symmetry line the missing edge is the mirror of the present one, (t_x, −t_y)
     # at Θ = 0 and (−t_x, t_y) at Θ = π/2 (mirrored and reversed).
-    before = sides[0].at[0].set(sides[1][0] * jnp.array([1.0, -1.0]))
-    after = sides[1].at[-1].set(sides[0][-1] * jnp.array([-1.0, 1.0]))
+    before = sides[0].at[0].set(jnp.where(on_face[0], sides[1][0] * jnp.array([1.0, -1.0]), sides[0][0]))
+    after = sides[1].at[-1].set(jnp.where(on_face[1], sides[0][-1] * jnp.array([-1.0, 1.0]), sides[1][-1]))
     tangent = before + after
     normal = jnp.stack([-tangent[:, 1], tangent[:, 0]], -1)  # e_θ → e_r rotation
     return Neutral(w, v, phi1 - phi, phi1, phi1 - _angle(normal), radius(p[:, 0], p[:, 1]))

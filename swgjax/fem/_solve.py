@@ -69,7 +69,7 @@ class Solution(NamedTuple):
     timings: dict  # seconds: "assembly", "solve", "total"
     support: str  # "rollers" or "surface"
     scale: float  # s: the prescribed inner-surface values are s·w(Θ) (1 for surface)
-    z: np.ndarray  # (2N + 1,) converged unknowns (local dofs q, then s)
+    z: np.ndarray  # (n,) converged unknowns (local dofs q, [ν,] then s)
 
 
 @contextlib.contextmanager
@@ -119,7 +119,7 @@ def _report(progress, message):
 
 
 def _displacements(system, design, z):
-    return np.asarray(to_global(jnp.asarray(z[:-1]), node_coordinates(design, system.recipe, np), system))
+    return np.asarray(to_global(jnp.asarray(z[: system.n_dofs]), node_coordinates(design, system.recipe, np), system))
 
 
 def solve_linear(
@@ -218,16 +218,16 @@ def host_newton(system, design, material, nonlinear: bool, steps: int, tol: floa
 class Newton(NamedTuple):
     """Outputs of :func:`newton`: the unknowns and the history as arrays."""
 
-    z: jax.Array  # (2N + 1,) last iterate
+    z: jax.Array  # (n,) last iterate
     residual: jax.Array  # (steps, max_iterations + 1) ‖F_free‖/F_scale per iterate, NaN if not taken
     scale: jax.Array  # (steps, max_iterations + 1) F_scale, N
     converged: jax.Array  # () every load step reached ``tol``
 
 
-def _host_step(system, material, F, ke, mask, g, theta):
+def _host_step(system, material, F, ke, mask, g, theta, gauge):
     """The Newton step (∂F/∂z)⁻¹ F on the host: scipy only (no JAX inside a callback)."""
-    F, ke, mask, g, theta = (np.asarray(a) for a in (F, ke, mask, g, theta))  # host copies
-    J = tangent(State(F, 0.0, mask, g, theta, ke), system, material)
+    F, ke, mask, g, theta, gauge = (np.asarray(a) for a in (F, ke, mask, g, theta, gauge))  # host copies
+    J = tangent(State(F, 0.0, mask, g, theta, ke, gauge), system, material)
     return spla.splu(J, permc_spec=PERMUTATION).solve(F)
 
 
@@ -245,9 +245,9 @@ def newton(design, system, material, nonlinear: bool, steps: int, tol: float, ma
     n, width = system.n, max_iterations + 1
 
     def evaluate(z, load):
-        F, scale, mask, g, theta, ke = element_state(z, design, system, material, nonlinear, load)
+        F, scale, mask, g, theta, ke, gauge = element_state(z, design, system, material, nonlinear, load)
         free = free_rows(mask, system)
-        return (F, ke, mask, g, theta), jnp.linalg.norm(jnp.where(free, F, 0.0)) / scale, scale
+        return (F, ke, mask, g, theta, gauge), jnp.linalg.norm(jnp.where(free, F, 0.0)) / scale, scale
 
     def step(z, st):
         out = jax.ShapeDtypeStruct((n,), z.dtype)
