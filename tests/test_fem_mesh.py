@@ -131,6 +131,8 @@ def test_mesh_is_identical_to_the_one_before_build_mesh_was_split(mesh):
             value = getattr(m, field)
             if field == "recipe":  # added after the split: the nodes as a function of the design
                 np.testing.assert_allclose(node_coordinates(SEED, value, np), m.nodes, rtol=0, atol=1e-12)
+            elif field == "tie":  # added with the half ring: the quarter has no tied faces
+                assert value.shape == (0, 2)
             elif isinstance(value, np.ndarray):
                 before = ref[f"{prefix}_{field}"]
                 assert value.dtype == before.dtype, (prefix, field)

@@ -234,6 +234,12 @@ def test_bad_offsets_are_one_line_errors(offset, shown):
     assert "\n" not in message and message.startswith(f"offset={shown}") and "2*pi/z_flex" in message
 
 
+def test_the_deck_export_refuses_the_half_ring():
+    mesh = fem.build_mesh(SEED, fem.LEVELS["coarse"], layout=fem._mesh.layout(SEED.z_flex, 0.3 * PITCH))
+    with pytest.raises(ValueError, match=r"^mesh is the half ring .*: allowed are the quarter meshes"):
+        fem.inp_text(mesh, SEED)
+
+
 def test_no_lapack_in_the_traced_half_ring_program():
     def scalar(d):
         return jnp.sum(fem.backlash(d, options(), offset=0.3 * PITCH).j_plus ** 2)

@@ -1,7 +1,8 @@
 """FEM validation model of the toothed flexspline ring (formulation §7).
 
 A quarter ring of 8-node serendipity quadrilaterals (plane stress, 3×3 Gauss) with
-involute teeth, loaded by the wave generator through u·e_r = s·w(Θ) on the inner surface: on a small
+involute teeth (teeth at other angles to the WG: the π-tied half ring, ``backlash(...,
+offset=δ)``), loaded by the wave generator through u·e_r = s·w(Θ) on the inner surface: on a small
 patch at each roller (``rollers``, the default for roller generators) or on all of it
 (``surface``, the cam).
 Element kernels are JAX (vmapped, tangents by autodiff); linear systems are solved by

@@ -32,7 +32,12 @@ def _id_lines(ids, per_line=16):
 def inp_text(
     mesh, design, material: Material = Material(), *, nlgeom: bool = False, support: str = "surface", scale: float = 1.0
 ) -> str:
-    """The deck as a string (see module docstring)."""
+    """The deck as a string (see module docstring); the quarter meshes only."""
+    if len(mesh.tie):
+        raise ValueError(
+            "mesh is the half ring (tied faces, rotation gauge), which the deck cannot state: "
+            "allowed are the quarter meshes (offset 0 or pi/z_flex)"
+        )
     material.validate()
     system = fe_system(mesh, check_support(design, support))
     mask, g = (np.asarray(a) for a in supports(design, mesh.nodes, system))
