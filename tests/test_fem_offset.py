@@ -29,7 +29,8 @@ from swgjax import fem
 from swgjax.fem._adjoint import host_newton_state
 from swgjax.fem._backlash import _backlash_at, topology
 from swgjax.fem._mesh import node_coordinates
-from swgjax.fem._system import inner_angles, rotation_weights, to_global
+from swgjax._geometry import geometry as fem_geometry
+from swgjax.fem._system import gauge_weights, inner_angles, rotation_weights, to_global
 from test_no_lapack import lapack_calls
 
 SEED = swgjax.seed_design()
@@ -172,6 +173,24 @@ def test_the_rotation_gauge_and_the_pi_tie_hold_and_newton_converges():
     np.testing.assert_allclose(u[mesh.tie[:, 1]], -u[mesh.tie[:, 0]], atol=1e-15)  # u(Θ_c + π) = −u(Θ_c)
     assert abs(z[system.n_dofs]) * o.material.E < 1e-9 * np.abs(z[:-2]).max() * o.material.E  # no torque: ν ≈ 0
     assert float(info[0]) == float(b.residual)
+
+
+def test_the_scale_gauge_reads_the_point_theta_0_of_the_neutral_line_for_any_design():
+    """Σ_a N_a(t*) X_a = (0, ≈ r_m) on the r_m edge that holds Θ = 0, also for designs whose
+    root half-angle δ_1(r_f1) moves a node across Θ = 0: at δ = 0.37 p, Θ = 0 lies in
+    tooth 0's half tooth 0.014 p from its root corner for the seed (δ_1(r_f1) = 0.384 p),
+    in the space before it for h_a* = 0.7 (δ_1(r_f1) = 0.354 p)."""
+    o = options()
+    system = topology(SEED.z_flex, SEED.z_circular, SEED.wave_generator, o.mesh_resolution, "rollers", 0.37 * PITCH, False)[1]
+    edges = set()
+    for design in (SEED, dataclasses.replace(SEED, addendum=0.7), dataclasses.replace(SEED, pressure_angle=math.radians(25))):
+        X = node_coordinates(design, system.recipe, np)
+        weights = np.asarray(gauge_weights(jnp.asarray(X), system))
+        point = weights @ X[(system.gauge - 1) // 2]
+        assert abs(point[0]) < 1e-12 and abs(point[1] - fem_geometry(design).rm) < 1e-3 * PITCH * point[1]
+        assert np.all(weights >= -0.125 - 1e-12) and abs(weights.sum() - 1) < 1e-14  # interpolation, t* ∈ [−1, 1]
+        edges.add(tuple(np.flatnonzero(weights)))
+    assert len(edges) == 2 and all(len(e) == 3 for e in edges)
 
 
 def test_rotation_weights_integrate_quadratics_exactly():

@@ -12,10 +12,10 @@ Supports (the wave generator's contact):
 - ``rollers``: u·e_r = s·w(Θ) only on the patch |Θ − Θ_c| ≤ h (mod π) of each roller
   (Θ_c = ±β for the four-roller, 0 for the two-roller generator; h = 0.5°), the rest of
   the inner surface free; the last equation makes the FE's own u·e_r at (r_m, Θ = 0)
-  equal λ·w0, which fixes s (like for like with the analytic w0). That point is a node,
-  or (half ring, 0 < δ < π/z_f or beyond) the point Θ = 0 of the quadratic r_m edge that
-  holds it, u·e_r = u_y interpolated by the edge's shape functions at a parameter t*
-  that moves with the design.
+  equal λ·w0, which fixes s (like for like with the analytic w0). That point is a node
+  (δ = 0, π/z_f), or else the point Θ = 0 of the quadratic r_m edge that holds it,
+  u·e_r = u_y interpolated by the edge's shape functions at a parameter t* that moves
+  with the design (:func:`gauge_weights`).
 
 Quarters: symmetry fixes u_x on Θ = 0 and u_y on Θ = π/2 (u·e_θ for the inner corner
 nodes). Half ring: the π-tie u(Θ_c + π) = −u(Θ_c) makes each node of the face Θ_c + π a
@@ -124,26 +124,31 @@ class System:
 
 def gauge_point(mesh) -> tuple[bool, np.ndarray]:
     """Where the rollers' scale gauge reads u·e_r at (r_m, Θ = 0), e_r = +y: (False, the
-    u_y dof (1,) of the node there) or, with no node there, (True, the u_y dofs (3,) of
-    the quadratic r_m edge of the mesh's design that Θ = 0 crosses; fixed topology)."""
+    u_y dof (1,) of the node there) or, with no node there, (True, the u_y dofs (7,) of
+    the three quadratic r_m edges around Θ = 0 on the mesh's design)."""
     line = np.asarray(mesh.neutral)
     x = np.asarray(mesh.nodes)[line, 0]
     at = np.flatnonzero(np.abs(x) < 1e-9)
     if len(at):
         return False, 2 * line[at[:1]] + 1
     corner = 2 * int(np.flatnonzero((x[:-2:2] < 0) & (x[2::2] > 0))[0])
-    return True, 2 * line[corner : corner + 3] + 1
+    return True, 2 * line[corner - 2 : corner + 5] + 1
 
 
 def gauge_weights(X, system: System):
-    """Weights (G,) of the gauge dofs: 1 at a node, else the edge's quadratic shape
-    functions at t* ∈ [−1, 1] where the undeformed edge (nodes X) crosses x = 0."""
+    """Weights (G,) of the gauge dofs: 1 at a node; else, on the one of the three edges
+    whose undeformed curve (nodes X) crosses x = 0 at t* ∈ [−1, 1] (chosen with the
+    design held constant, like the patch nodes), its quadratic shape functions at t*."""
     if not system.gauge_edge:
         return jnp.ones(len(system.gauge))
-    p = X[(system.gauge - 1) // 2, 0]  # x of the edge's nodes, mm
-    a, b, c = (p[0] - 2 * p[1] + p[2]) / 2, (p[2] - p[0]) / 2, p[1]  # x(t) = a t² + b t + c
-    t = -2 * c / (b + jnp.sqrt(b * b - 4 * a * c))  # the root in [−1, 1] (b > 0), stable form
-    return jnp.stack([t * (t - 1) / 2, 1 - t * t, t * (t + 1) / 2])
+    p = X[(system.gauge - 1) // 2, 0]  # x of the 7 nodes, mm
+    e = jnp.stack([p[0:5:2], p[1:6:2], p[2:7:2]], -1)  # (3 edges, 3 nodes)
+    a, b, c = (e[:, 0] - 2 * e[:, 1] + e[:, 2]) / 2, (e[:, 2] - e[:, 0]) / 2, e[:, 1]  # x(t) = a t² + b t + c
+    t = -2 * c / (b + jnp.sqrt(b * b - 4 * a * c))  # the root near the edge (b > 0), stable form
+    size = jax.lax.stop_gradient(jnp.abs(t))
+    pick = jax.nn.one_hot(jnp.argmin(jnp.where(size <= 1, 0.0, size)), 3, dtype=t.dtype)
+    n = jnp.stack([t * (t - 1) / 2, 1 - t * t, t * (t + 1) / 2], -1) * pick[:, None]
+    return jnp.zeros(7, t.dtype).at[0:3].add(n[0]).at[2:5].add(n[1]).at[4:7].add(n[2])
 
 
 _EDGE_T = np.sqrt(0.6) * np.array([-1.0, 0.0, 1.0])  # 3-point Gauss on [−1, 1]
