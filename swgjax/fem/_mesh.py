@@ -227,8 +227,9 @@ def _angular_stations(sec: Sector, pitch, f_tooth, f_space, half: int) -> tuple[
     tooth before the first and after the last tooth. The root half-angle δ_1(r_f1)
     enters with the factor c_root."""
     phi = sec.phi
-    c0, c_root = [np.zeros(1) + phi[0]], [np.zeros(1)]
-    if not sec.axis_faces:
+    if sec.axis_faces:
+        c0, c_root = [phi[:1]], [np.zeros(1)]
+    else:
         f = np.linspace(0.5, 1.0, 2 * half + 1)
         c0 = [phi[0] - pitch + pitch * f, np.full(len(f_tooth) - 1, phi[0])]
         c_root = [1 - 2 * f, -f_tooth[::-1][1:]]
