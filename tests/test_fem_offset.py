@@ -234,6 +234,7 @@ def test_gradient_of_a_half_ring_scalar_matches_central_differences_forward_and_
         fd[f] = (float(scalar(up)) - float(scalar(down))) / (2 * h)
     value, grad = jax.value_and_grad(scalar)(SEED)  # traced: the Newton program
     assert abs(float(value) - float(scalar(SEED))) <= 1e-9 * abs(float(value))  # = the concrete solve
+    assert all(np.all(np.isfinite(np.asarray(getattr(grad, n)))) for n in swgjax.REAL_FIELDS)
     for f in fields:
         assert abs(float(getattr(grad, f)) - fd[f]) <= 1e-5 * abs(fd[f]), (f, float(getattr(grad, f)), fd[f])
     weights = {"deformation": 1.0, "roller_angle": -0.3, "pressure_angle": 0.5}
