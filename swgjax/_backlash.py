@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 from typing import NamedTuple
 
 import jax
@@ -61,9 +62,42 @@ class Backlash(NamedTuple):
     # arc length); FE ‖F_free‖/F_scale of the last Newton iterate
 
 
-def tooth_angles(design) -> np.ndarray:
-    """Undeformed FS tooth axis angles φ_k = 2πk/z_f with 0 ≤ φ_k ≤ π/2, rad."""
-    return 2 * math.pi * np.arange(design.z_flex // 4 + 1) / design.z_flex
+def tooth_angles(design, offset: float = 0.0) -> np.ndarray:
+    """The tooth axis angles every clearance model computes with the WG turned so that
+    tooth k sits at φ_k = 2πk/z_f + ``offset`` (δ, rad, 0 ≤ δ < 2π/z_f): for δ = 0 (and
+    δ = π/z_f) the teeth with 0 ≤ φ_k ≤ π/2, whose mirror images are the other quarter;
+    for any other δ the z_f/2 teeth of the half ring −π/2 ≤ φ_k < π/2 (the other half
+    repeats them, the result being π-periodic). Ascending, rad."""
+    return axis_angles(design.z_flex, snap_offset(check_offset(offset, design.z_flex), design.z_flex))
+
+
+def check_offset(offset, z_flex: int) -> float:
+    """The tooth offset δ as a float, rad; a one-line ``ValueError`` unless it is a
+    concrete real number with 0 ≤ δ < 2π/z_f."""
+    pitch = 2 * math.pi / z_flex
+    allowed = f"allowed is a concrete float with 0 <= offset < 2*pi/z_flex = {pitch:.9g} rad"
+    if isinstance(offset, bool) or not isinstance(offset, numbers.Real):
+        raise ValueError(f"offset={offset!r} is invalid: {allowed}")
+    if not (math.isfinite(offset) and 0.0 <= offset < pitch):
+        raise ValueError(f"offset={float(offset)!r} rad is invalid: {allowed}")
+    return float(offset)
+
+
+def snap_offset(offset: float, z_flex: int) -> float:
+    """``offset`` (rad), snapped onto 0 or π/z_f when within 1e-12 rad of them."""
+    for special in (0.0, math.pi / z_flex):
+        if abs(offset - special) <= 1e-12:
+            return special
+    return float(offset)
+
+
+def axis_angles(z_flex: int, offset: float, half_ring: bool = False) -> np.ndarray:
+    """The tooth axis angles of :func:`tooth_angles` for a snapped ``offset``; ``half_ring``
+    gives the half ring's also at δ = 0 and π/z_f."""
+    pitch = 2 * math.pi / z_flex
+    if half_ring or offset not in (0.0, math.pi / z_flex):
+        return pitch * np.arange(-(z_flex // 4), z_flex // 4) + offset
+    return pitch * np.arange(z_flex // 4 + (offset == 0.0)) + offset
 
 
 def reduce_angle(phi):
@@ -143,19 +177,21 @@ def tooth_backlash(
 _SETTINGS = ("method", "flank_samples", "tau", "newton_iterations", "quadrature_nodes", "implicit", "masked")
 
 
-def backlash(design, phi=None, model=Analytic(), *, check: bool = True, **removed) -> Backlash:
+def backlash(design, phi=None, model=Analytic(), *, offset: float = 0.0, check: bool = True, **removed) -> Backlash:
     """Backlash of ``design`` at FS tooth angles ``phi`` by a clearance ``model``.
 
     Args:
         design: a :class:`swgjax.Design` (may be traced: works under ``jit``, ``vmap``
             and ``grad``, for either model).
-        phi: undeformed tooth axis angles, rad, any shape; default the tooth positions
-            0 ≤ φ_k ≤ π/2. The backlash is π-periodic in φ (φ is reduced into
-            [−π/2, π/2] first) and φ → −φ mirrors it (j₊ and j₋ swap). The FE model
-            computes the tooth angles of its mesh: ``phi`` must be None.
+        phi: undeformed tooth axis angles, rad, any shape (the analytic model only);
+            default :func:`tooth_angles` at ``offset``. The backlash is π-periodic in φ
+            (φ is reduced into [−π/2, π/2] first) and φ → −φ mirrors it (j₊ and j₋ swap).
         model: the clearance model: a :class:`swgjax.Analytic` (default
             ``Analytic()``, the exact arc-length method) or a :class:`swgjax.FE` (the FE
             of the toothed ring, docs/fem.md).
+        offset: the WG turned so that tooth k sits at 2πk/z_f + offset (δ, rad, a
+            concrete float, 0 ≤ δ < 2π/z_f): every model then computes the teeth of
+            :func:`tooth_angles` at δ (the FE on its quarter or half ring).
         check: validate a traced design at run time (analytic model; raises an error
             naming the parameter; a concrete design is always validated before tracing).
 
@@ -173,10 +209,13 @@ def backlash(design, phi=None, model=Analytic(), *, check: bool = True, **remove
             raise TypeError("backlash() got the keyword 'options': it is renamed model= (a swgjax.Analytic or swgjax.FE)")
         hint = f"model=swgjax.Analytic({name}=...)" if name in _SETTINGS else "the documented arguments"
         raise TypeError(f"backlash() got the keyword {name!r}: pass {hint} instead")
+    offset = check_offset(offset, design.z_flex)
     if not isinstance(model, Analytic):
-        return _fe_backlash(design, phi, model)
+        return _fe_backlash(design, phi, model, offset)
     if phi is None:
-        phi = tooth_angles(design)
+        phi = tooth_angles(design, offset)
+    elif offset:
+        raise ValueError(f"offset={offset!r} is invalid with phi given: give the angles (phi) or the WG position (offset), not both")
     elif not isinstance(phi, jax.core.Tracer) and not np.all(np.isfinite(phi)):
         raise ValueError("phi contains non-finite values: allowed are finite angles in rad")
     if is_concrete(design):
@@ -185,17 +224,17 @@ def backlash(design, phi=None, model=Analytic(), *, check: bool = True, **remove
     return _backlash(design, jnp.asarray(phi, dtype=float), options=model, check=check)
 
 
-def _fe_backlash(design, phi, model) -> Backlash:
+def _fe_backlash(design, phi, model, offset: float) -> Backlash:
     """The FE model's backlash (loads :mod:`swgjax.fem`, scipy with it, on first use)."""
     from .fem import _backlash as fe, _model
 
     if not isinstance(model, _model.FE):
         raise TypeError(f"model={model!r} is invalid: allowed is a swgjax.Analytic or a swgjax.FE, e.g. swgjax.Analytic('shen')")
     if phi is not None:
-        raise ValueError("phi is invalid for the FE model: it computes the tooth angles of its mesh (pass phi=None)")
+        raise ValueError("phi is invalid for the FE model: it computes the tooth angles of its mesh (pass phi=None, and offset= for another WG position)")
     if is_concrete(design):
         validate_design(design)
-    return fe.backlash(design, model)
+    return fe.backlash(design, model, offset)
 
 
 @functools.partial(jax.jit, static_argnames=("options", "check"))
