@@ -96,10 +96,10 @@ def between_angles(design, positions: int) -> np.ndarray:
     return np.linspace(0.0, math.pi / 2, positions * (design.z_flex // 4) + 1)
 
 
-def analytic_counterpart(model) -> swgjax.Analytic:
-    """The analytic model of the first stage of an FE study: arc length with the FE
-    model's metric and softmin temperature (``model`` itself if analytic)."""
-    if isinstance(model, swgjax.Analytic):
+def analytic_counterpart(model):
+    """The model of the first stage of an FE study: arc length with the FE model's metric
+    and softmin temperature (``model`` itself if it is not the FE)."""
+    if swgjax.model_kind(model) != "fem":
         return model
     return swgjax.Analytic(f"arclength:{model.metric}", tau=model.tau, masked=False)
 

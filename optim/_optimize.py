@@ -117,7 +117,8 @@ def optimize(
     analytic = dataclasses.replace(objective, model=analytic_counterpart(objective.model))
     start = time.perf_counter()
     result, t, u = _minimize(space, Loss(analytic), settings, first, space.from_box(first), progress)
-    stages = [Stage("analytic", analytic.model.method, result, time.perf_counter() - start, t)]
+    m = analytic.model
+    stages = [Stage("analytic", m.method if isinstance(m, swgjax.Analytic) else f"corrected {m.analytic.method}", result, time.perf_counter() - start, t)]
     if fe is not None:
         say(f"FE stage: L-BFGS on the {describe(fe, space.base)} clearances from the analytic optimum ...")
         start = time.perf_counter()

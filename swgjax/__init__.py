@@ -114,6 +114,9 @@ __version__ = "0.1.0"
 _LAZY = {
     "fem": "swgjax.fem",
     "FE": "swgjax.fem._model",
+    "Corrected": "swgjax._corrected",
+    "Correction": "swgjax._corrected",
+    "corrected": "swgjax._corrected",
     "figures": "swgjax.figures",
     "backlash_figure": "swgjax.figures",
     "export_profiles": "swgjax._export",
@@ -136,7 +139,11 @@ _LAZY = {
     "clopper_pearson": "swgjax._sweep._statistics",
     "AsBuiltCheck": "swgjax._review._as_built",
     "as_built_check": "swgjax._review._as_built",
-
+    "Review": "swgjax._review._review",
+    "review": "swgjax._review._review",
+    "ReviewSettings": "swgjax._review._checks",
+    "Verdict": "swgjax._review._checks",
+    "review_figure": "swgjax._review._figure",
     "wilson": "swgjax._sweep._statistics",
 }
 """Public names whose modules import scipy, matplotlib, ezdxf or the FEM: loaded on first use."""

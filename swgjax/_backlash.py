@@ -210,6 +210,11 @@ def backlash(design, phi=None, model=Analytic(), *, offset: float = 0.0, check: 
         hint = f"model=swgjax.Analytic({name}=...)" if name in _SETTINGS else "the documented arguments"
         raise TypeError(f"backlash() got the keyword {name!r}: pass {hint} instead")
     offset = check_offset(offset, design.z_flex)
+    if type(model).__name__ == "Corrected":
+        from ._corrected import Corrected, corrected_backlash
+
+        if isinstance(model, Corrected):
+            return corrected_backlash(design, tooth_angles(design, offset) if phi is None else phi, model, check)
     if not isinstance(model, Analytic):
         return _fe_backlash(design, phi, model, offset)
     if phi is None:
@@ -229,7 +234,7 @@ def _fe_backlash(design, phi, model, offset: float) -> Backlash:
     from .fem import _backlash as fe, _model
 
     if not isinstance(model, _model.FE):
-        raise TypeError(f"model={model!r} is invalid: allowed is a swgjax.Analytic or a swgjax.FE, e.g. swgjax.Analytic('shen')")
+        raise TypeError(f"model={model!r} is invalid: allowed is a swgjax.Analytic, a swgjax.FE or a swgjax.Corrected, e.g. swgjax.Analytic('shen')")
     if phi is not None:
         raise ValueError("phi is invalid for the FE model: it computes the tooth angles of its mesh (pass phi=None, and offset= for another WG position)")
     if is_concrete(design):

@@ -17,7 +17,7 @@ from importlib.metadata import entry_points
 
 from ._compile_cache import ENV_VAR, OFF, enable_compile_cache
 
-COMMANDS = ("swgjax._compare_cli", "swgjax._export_cli", "swgjax.fem._cli", "swgjax._sweep._cli")
+COMMANDS = ("swgjax._compare_cli", "swgjax._export_cli", "swgjax.fem._cli", "swgjax._sweep._cli", "swgjax._review._cli")
 """Modules whose ``register(subparsers)`` adds a built-in subcommand."""
 
 

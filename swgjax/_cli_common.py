@@ -196,6 +196,28 @@ def destinations(args, name: str, flag: str | None = None) -> list[Path]:
     return paths
 
 
+def write_artifacts(args, command: str, report, payload=None, figures=None, plot_flag: bool = True) -> None:
+    """Write a command's artifacts under its fixed names, each announced on stdout.
+
+    ``figures``: a function returning {name: Figure}, called only if one is wanted:
+    ``COMMAND.png`` goes to ``--plot`` (with ``plot_flag``) and ``--out``, other names to
+    ``--out``; ``payload()``: the JSON of ``--json`` and ``--out DIR/COMMAND.json``; the
+    printed ``report`` goes to ``--out DIR/COMMAND.txt``.
+    """
+    if figures is not None and (getattr(args, "out", None) is not None or (plot_flag and getattr(args, "plot", None))):
+        for name, fig in figures().items():
+            for path in destinations(args, f"{name}.png", "plot" if plot_flag and name == command else None):
+                save_figure(fig, path)
+                print(f"wrote {path}")
+    if payload is not None:
+        for path in destinations(args, f"{command}.json", "json"):
+            write_json(path, payload())
+            print(f"wrote {path}")
+    for path in destinations(args, f"{command}.txt"):
+        path.write_text(report.text())
+        print(f"wrote {path}")
+
+
 class Report:
     """The printed report of a command: each block goes to stdout and is kept for ``--out``."""
 

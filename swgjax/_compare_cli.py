@@ -6,8 +6,6 @@ import numpy as np
 
 from ._backlash import backlash
 from ._cli_common import (
-    Progress,
-    Report,
     add_design_argument,
     add_json_argument,
     add_out_argument,
@@ -15,12 +13,12 @@ from ._cli_common import (
     add_quiet_argument,
     check_outputs,
     design_from_args,
-    destinations,
     json_list,
+    Progress,
+    Report,
     table,
     um,
-    save_figure,
-    write_json,
+    write_artifacts,
 )
 from ._io import design_to_dict
 from ._model import model_kind
@@ -140,6 +138,12 @@ def to_json(design, results) -> dict:
     }
 
 
+def _figure(results):
+    from .figures import backlash_figure  # matplotlib only when a plot is asked for
+
+    return backlash_figure(results)
+
+
 def run(args) -> int:
     check_outputs(args)
     design = design_from_args(args)
@@ -151,18 +155,5 @@ def run(args) -> int:
     report()
     for name, r in results.items():
         report(format_summary(name, r))
-    plots = destinations(args, "compare.png", "plot")
-    if plots:
-        from .figures import backlash_figure  # matplotlib only when a plot is asked for
-
-        fig = backlash_figure(results)
-        for path in plots:
-            save_figure(fig, path)
-            print(f"wrote {path}")
-    for path in destinations(args, "compare.json", "json"):
-        write_json(path, to_json(design, results))
-        print(f"wrote {path}")
-    for path in destinations(args, "compare.txt"):
-        path.write_text(report.text())
-        print(f"wrote {path}")
+    write_artifacts(args, "compare", report, lambda: to_json(design, results), lambda: {"compare": _figure(results)})
     return 0

@@ -6,18 +6,22 @@ from __future__ import annotations
 from ._analytic_model import Analytic
 
 KINDS = ("analytic", "fem")
-"""The clearance models: :class:`swgjax.Analytic` and :class:`swgjax.FE`."""
+"""The clearance models a config table names: :class:`swgjax.Analytic` and :class:`swgjax.FE`
+(the corrected model, :class:`swgjax.Corrected`, is built from a design: :func:`swgjax.corrected`)."""
 
 
 def model_kind(model) -> str:
-    """``analytic`` or ``fem``: the kind of a clearance model."""
+    """``analytic``, ``fem`` or ``corrected``: the kind of a clearance model."""
     if isinstance(model, Analytic):
         return "analytic"
+    from ._corrected import Corrected
     from .fem._model import FE
 
     if isinstance(model, FE):
         return "fem"
-    raise TypeError(f"model={model!r} is invalid: allowed is a swgjax.Analytic or a swgjax.FE")
+    if isinstance(model, Corrected):
+        return "corrected"
+    raise TypeError(f"model={model!r} is invalid: allowed is a swgjax.Analytic, a swgjax.FE or a swgjax.Corrected")
 
 
 def model_from_table(table: dict, where: str = "[model]", kinds=KINDS):

@@ -106,7 +106,7 @@ def test_bad_backlash_arguments():
         swgjax.backlash(SEED, method="shen")  # the removed keyword names its replacement
     with pytest.raises(TypeError, match="'options': it is renamed model="):
         swgjax.backlash(SEED, options=swgjax.Analytic("shen"))
-    with pytest.raises(TypeError, match="allowed is a swgjax.Analytic or a swgjax.FE"):
+    with pytest.raises(TypeError, match="allowed is a swgjax.Analytic, a swgjax.FE or a swgjax.Corrected"):
         swgjax.backlash(SEED, model="shen")
     with pytest.raises(ValueError, match="phi is invalid for the FE model"):
         swgjax.backlash(SEED, np.zeros(3), swgjax.FE())

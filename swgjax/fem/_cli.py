@@ -6,8 +6,6 @@ import time
 
 from .._cli_common import (
     NOT_ENGAGED,
-    Progress,
-    Report,
     add_design_argument,
     add_json_argument,
     add_out_argument,
@@ -16,8 +14,9 @@ from .._cli_common import (
     check_outputs,
     design_from_args,
     destinations,
-    save_figure,
-    write_json,
+    Progress,
+    Report,
+    write_artifacts,
 )
 from .._units import integer
 from ._inp import write_inp
@@ -169,12 +168,7 @@ def run_fem(args) -> int:
         write_inp(path, mesh, design, material, nlgeom=args.solve == "nonlinear", support=deck.support, scale=deck.scale)
         print(f"wrote {path}")
     timings["total"] = time.perf_counter() - t0
-    for path in destinations(args, "fem.json", "json"):
-        write_json(path, fem_payload(design, mesh, solutions, results, stress, timings))
-        print(f"wrote {path}")
-    for path in destinations(args, "fem.txt"):
-        path.write_text(report.text())
-        print(f"wrote {path}")
+    write_artifacts(args, "fem", report, lambda: fem_payload(design, mesh, solutions, results, stress, timings))
     return 0
 
 
@@ -210,17 +204,11 @@ def run_validate(args) -> int:
         report(f"verdicts ({model}):")
         report(format_verdicts(ver))
         runs.append((study, dev, ver))
-    if args.out is not None:
-        from ._figures import study_figures  # matplotlib only when figures are written
-
-        for name, fig in study_figures(*studies).items():
-            for path in destinations(args, f"{name}.png"):
-                save_figure(fig, path)
-                print(f"wrote {path}")
-    for path in destinations(args, "validate.json", "json"):
-        write_json(path, validation_payload(runs))
-        print(f"wrote {path}")
-    for path in destinations(args, "validate.txt"):
-        path.write_text(report.text())
-        print(f"wrote {path}")
+    write_artifacts(args, "validate", report, lambda: validation_payload(runs), lambda: _study_figures(studies), plot_flag=False)
     return 0
+
+
+def _study_figures(studies) -> dict:
+    from ._figures import study_figures  # matplotlib only when figures are written
+
+    return study_figures(*studies)

@@ -1,0 +1,85 @@
+"""The FE-corrected analytic model: exact at the WG positions it was built from, close to the
+FE between them (much closer than the analytic model), periodic, differentiable with the
+correction held fixed, and refreshed by defect correction."""
+
+import dataclasses
+import math
+
+import jax
+import numpy as np
+import pytest
+
+import swgjax
+from swgjax._corrected import correction_at
+
+SEED = swgjax.seed_design()
+PITCH = 2 * math.pi / SEED.z_flex
+FE = swgjax.FE(metric="min", resolution="coarse")
+ANALYTIC = swgjax.Analytic("arclength:min")
+
+
+@pytest.fixture(scope="module")
+def model():
+    return swgjax.corrected(SEED, ANALYTIC, FE, offsets=4)
+
+
+def _flanks(b):
+    return [(np.asarray(b.j_plus), np.asarray(b.engaged_plus)), (np.asarray(b.j_minus), np.asarray(b.engaged_minus))]
+
+
+def _error(b, fe):
+    """max |j − j_FE| over the flanks both engage, mm."""
+    return max(float(np.max(np.abs(j[e & g] - jf[e & g]))) for (j, e), (jf, g) in zip(_flanks(b), _flanks(fe)))
+
+
+def test_equals_the_fe_at_the_positions_it_was_built_from(model):
+    assert model.correction.residual <= FE.tol
+    for frac in (0.0, 0.25, 0.5, 0.75):
+        fe = swgjax.backlash(SEED, model=FE, offset=frac * PITCH)
+        c = swgjax.backlash(SEED, model=model, offset=frac * PITCH)
+        np.testing.assert_array_equal(np.asarray(c.phi), np.asarray(fe.phi))
+        assert _error(c, fe) <= 1e-12
+
+
+def test_predicts_the_fe_between_them(model):
+    for frac in (0.125, 0.375, 0.625, 0.875):
+        fe = swgjax.backlash(SEED, model=FE, offset=frac * PITCH)
+        c = swgjax.backlash(SEED, model=model, offset=frac * PITCH)
+        a = swgjax.backlash(SEED, model=ANALYTIC, offset=frac * PITCH)
+        assert _error(c, fe) <= 0.05 * _error(a, fe) and _error(c, fe) <= 2e-4, (frac, _error(c, fe), _error(a, fe))
+
+
+def test_the_correction_is_pi_periodic_and_mirror_symmetric(model):
+    phi = np.linspace(-1.5, 1.5, 41)
+    d = np.asarray(correction_at(model.correction, phi))
+    np.testing.assert_allclose(np.asarray(correction_at(model.correction, phi + math.pi)), d, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.asarray(correction_at(model.correction, -phi))[:, ::-1], d, rtol=0, atol=1e-12)
+
+
+def test_gradients_are_the_analytic_ones_with_the_correction_held(model):
+    def j(m):
+        return lambda w: swgjax.backlash(dataclasses.replace(SEED, deformation=w), model=m).j_plus[10]
+
+    g_c, g_a = jax.grad(j(model))(1.0), jax.grad(j(ANALYTIC))(1.0)
+    assert np.isfinite(float(g_c)) and float(g_c) == pytest.approx(float(g_a), rel=1e-12)
+    assert float(jax.jit(j(model))(1.0)) == pytest.approx(float(j(model)(1.0)), abs=1e-15)
+
+
+def test_defect_correction_keeps_a_converged_reference_and_refreshes_a_stale_one(model):
+    assert swgjax.corrected(SEED, ANALYTIC, FE, offsets=4, reference=model) is model
+    moved = dataclasses.replace(SEED, deformation=1.05)
+    fresh = swgjax.corrected(moved, ANALYTIC, FE, offsets=4, reference=model)
+    assert fresh is not model and fresh != model
+    assert np.max(np.abs(fresh.correction.delta - model.correction.delta)) > 1e-4
+    assert swgjax.model_kind(model) == "corrected" and hash(fresh) != hash(model)
+
+
+def test_the_nominal_objective_takes_the_corrected_model(model):
+    import optim
+
+    soft = swgjax.corrected(SEED, swgjax.Analytic("arclength:softmin"), FE, offsets=4)
+    on_corrected = optim.objective_terms(SEED, optim.Objective(model=dataclasses.replace(soft, masked=False)))
+    on_analytic = optim.objective_terms(SEED, optim.Objective())
+    assert set(on_corrected) == set(on_analytic) and all(np.isfinite(v) for v in on_corrected.values())
+    assert abs(float(on_corrected["uniformity"]) - float(on_analytic["uniformity"])) > 1e-6 * abs(float(on_analytic["uniformity"]))  # the correction acts
+    assert optim.analytic_counterpart(model) is model
