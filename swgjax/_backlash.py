@@ -68,7 +68,8 @@ def tooth_angles(design, offset: float = 0.0) -> np.ndarray:
     δ = π/z_f) the teeth with 0 ≤ φ_k ≤ π/2, whose mirror images are the other quarter;
     for any other δ the z_f/2 teeth of the half ring −π/2 ≤ φ_k < π/2 (the other half
     repeats them, the result being π-periodic). Ascending, rad."""
-    return axis_angles(design.z_flex, snap_offset(check_offset(offset, design.z_flex), design.z_flex))
+    offset = snap_offset(check_offset(offset, design.z_flex), design.z_flex)
+    return 2 * math.pi * axis_indices(design.z_flex, offset) / design.z_flex + offset  # 2πk/z_f: exactly π/2 where it should be
 
 
 def check_offset(offset, z_flex: int) -> float:
@@ -91,13 +92,13 @@ def snap_offset(offset: float, z_flex: int) -> float:
     return float(offset)
 
 
-def axis_angles(z_flex: int, offset: float, half_ring: bool = False) -> np.ndarray:
-    """The tooth axis angles of :func:`tooth_angles` for a snapped ``offset``; ``half_ring``
-    gives the half ring's also at δ = 0 and π/z_f."""
-    pitch = 2 * math.pi / z_flex
+def axis_indices(z_flex: int, offset: float, half_ring: bool = False) -> np.ndarray:
+    """The tooth numbers k of :func:`tooth_angles` for a snapped ``offset``: 0 … z_f/4 (the
+    quarter at δ = 0), 0 … z_f/4 − 1 (at π/z_f), −z_f/4 … z_f/4 − 1 (the half ring;
+    ``half_ring`` gives it also at δ = 0 and π/z_f)."""
     if half_ring or offset not in (0.0, math.pi / z_flex):
-        return pitch * np.arange(-(z_flex // 4), z_flex // 4) + offset
-    return pitch * np.arange(z_flex // 4 + (offset == 0.0)) + offset
+        return np.arange(-(z_flex // 4), z_flex // 4)
+    return np.arange(z_flex // 4 + (offset == 0.0))
 
 
 def reduce_angle(phi):

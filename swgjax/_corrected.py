@@ -101,7 +101,7 @@ def measure(design, analytic: Analytic, fe, offsets: int) -> Correction:
     residual = 0.0
     for i in range(offsets):
         f = fe_backlash(design, dataclasses.replace(fe, masked=False), i * h)
-        a = backlash(design, np.asarray(f.phi), dataclasses.replace(analytic, masked=False))
+        a = backlash(design, model=dataclasses.replace(analytic, masked=False), offset=i * h)  # the same teeth
         residual = max(residual, float(np.max(np.asarray(f.residual))))
         d = np.stack([np.asarray(f.j_plus) - np.asarray(a.j_plus), np.asarray(f.j_minus) - np.asarray(a.j_minus)], -1)
         both = np.stack([np.asarray(f.engaged_plus) & np.asarray(a.engaged_plus), np.asarray(f.engaged_minus) & np.asarray(a.engaged_minus)], -1)

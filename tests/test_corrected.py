@@ -37,7 +37,7 @@ def test_equals_the_fe_at_the_positions_it_was_built_from(model):
     for frac in (0.0, 0.25, 0.5, 0.75):
         fe = swgjax.backlash(SEED, model=FE, offset=frac * PITCH)
         c = swgjax.backlash(SEED, model=model, offset=frac * PITCH)
-        np.testing.assert_array_equal(np.asarray(c.phi), np.asarray(fe.phi))
+        np.testing.assert_allclose(np.asarray(c.phi), np.asarray(fe.phi), rtol=0, atol=1e-15)  # 2πk/z_f and the mesh's p·k
         assert _error(c, fe) <= 1e-12
 
 

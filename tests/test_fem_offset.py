@@ -293,7 +293,7 @@ def test_every_model_computes_the_same_teeth_at_an_offset():
     computes those teeth by default at the same ``offset``."""
     for offset in (0.0, PITCH / 2, 0.3 * PITCH):
         fe = swgjax.backlash(SEED, model=options(), offset=offset)
-        np.testing.assert_array_equal(np.asarray(fe.phi), swgjax.tooth_angles(SEED, offset))
+        np.testing.assert_allclose(np.asarray(fe.phi), swgjax.tooth_angles(SEED, offset), rtol=0, atol=1e-15)  # the mesh's p·k: an ulp apart
         a = swgjax.backlash(SEED, offset=offset)
         np.testing.assert_array_equal(np.asarray(a.phi), swgjax.tooth_angles(SEED, offset))
         b = swgjax.backlash(SEED, swgjax.tooth_angles(SEED, offset))

@@ -37,11 +37,11 @@ SCRIPT = textwrap.dedent(
 
     def f(d):
         b = swgjax.backlash(d, model=options)
-        return jnp.sum(jnp.where(jnp.asarray(engaged), b.j_plus, 0.0) ** 2), (b.j_plus, b.residual)
+        return jnp.sum(jnp.where(jnp.asarray(engaged), b.j_plus, 0.0) ** 2), (b.j_plus, b.residual[0])
 
     def concrete(d):
         b = swgjax.backlash(d, model=options)
-        return float(jnp.sum(jnp.where(engaged, b.j_plus, 0.0) ** 2)), np.asarray(b.j_plus), float(b.residual)
+        return float(jnp.sum(jnp.where(engaged, b.j_plus, 0.0) ** 2)), np.asarray(b.j_plus), float(b.residual[0])
 
     t = time.perf_counter()
     value_c, j_c, res_c = concrete(seed)

@@ -140,8 +140,11 @@ def test_jit_and_vmap_equal_eager(design_name):
     d = swgjax.Design(**DESIGNS[design_name])
     eager = swgjax.backlash(d, model=swgjax.Analytic("arclength"))
     jitted = jax.jit(lambda design: swgjax.backlash(design, model=swgjax.Analytic("arclength")))(d)
-    for a, b in zip(eager, jitted):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    for name, a, b in zip(eager._fields, eager, jitted):
+        if name in ("w", "v", "theta_v"):  # closed-form trig that XLA fuses differently under the outer jit
+            np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=1e-14, err_msg=name)
+        else:
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=name)
     # vmap over φ
     per_phi = jax.vmap(lambda p: swgjax.backlash(d, p, model=swgjax.Analytic("arclength")))(eager.phi)
     np.testing.assert_allclose(per_phi.j_plus, eager.j_plus, rtol=0, atol=1e-13)

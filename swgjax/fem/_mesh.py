@@ -44,7 +44,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from .._backlash import axis_angles, snap_offset
+from .._backlash import axis_indices, snap_offset
 from .._geometry import geometry
 from .._profiles import fs_half_angle
 from .._units import integer
@@ -94,7 +94,7 @@ class Sector(NamedTuple):
 
 def sector(z_flex: int, lay: Layout) -> Sector:
     """The :class:`Sector` of ``lay`` for z_f = ``z_flex`` teeth (a multiple of 4)."""
-    phi = axis_angles(z_flex, lay.offset, lay.half_ring)
+    phi = 2 * math.pi / z_flex * axis_indices(z_flex, lay.offset, lay.half_ring) + lay.offset
     if lay.half_ring:
         return Sector(phi, float(phi[0] - math.pi / z_flex), math.pi, False)
     return Sector(phi, 0.0, math.pi / 2, lay.offset == 0.0)
