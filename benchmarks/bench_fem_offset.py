@@ -6,7 +6,7 @@ for the table alone, ``--repeats R``, ``--table-level L``).
 1. Cost: the FE model (``swgjax.FE``) of the concrete seed design (nonlinear, rollers support; Newton
    driven from Python), the quarter (δ = 0) against the half ring (δ = π/(2 z_f)) at each
    level: unknowns, first call (meshing, compilation) and steady state (median of
-   ``--repeats`` calls on designs moved slightly, so nothing is reused), Newton iterates.
+   ``--repeats`` calls on designs moved slightly, so nothing is reused), the residual.
 2. The seed's j₊ (µm) of the teeth at 55–75° (where the engagement zone ends) at
    δ = 0, π/(2 z_f), π/z_f, 3π/(2 z_f): the FE (``--table-level``) against the analytic
    model (``arclength:min``) at the same tooth angles φ = Θ_k.
@@ -30,7 +30,6 @@ jax.config.update("jax_enable_x64", True)
 
 import swgjax  # noqa: E402
 from swgjax import fem  # noqa: E402
-from swgjax.fem._adjoint import host_newton_state  # noqa: E402
 
 
 def cost(level: str, offset: float, repeats: int):
@@ -45,10 +44,8 @@ def cost(level: str, offset: float, repeats: int):
         t = time.perf_counter()
         swgjax.backlash(d, model=o, offset=offset)
         steady.append(time.perf_counter() - t)
-    layout = fem._mesh.layout(seed.z_flex, offset)
-    system = fem.topology(seed.z_flex, seed.z_circular, seed.wave_generator, o.mesh_resolution, "rollers", *layout)[1]
-    _, info = host_newton_state(seed, system, o.material, o.nonlinear, o.load_steps, o.tol, o.max_iterations)
-    return system.n, first, statistics.median(steady), int(info[1]), float(b.residual[0])
+    system = fem.topology(seed.z_flex, seed.z_circular, seed.wave_generator, o.mesh_resolution, "rollers", offset, offset != 0.0)[1]
+    return system.n, first, statistics.median(steady), float(b.residual[0])
 
 
 def table(level: str, lo: float, hi: float):
@@ -80,12 +77,12 @@ def main():
     seed = swgjax.seed_design()
     pitch = 2 * math.pi / seed.z_flex
     print(f"load average {os.getloadavg()[0]:.1f}, jax {jax.__version__}")
-    print("| mesh | model | unknowns | first call s | steady s | Newton iterates | residual |")
-    print("|---|---|---|---|---|---|---|")
+    print("| mesh | model | unknowns | first call s | steady s | residual |")
+    print("|---|---|---|---|---|---|")
     for level in filter(None, args.levels.split(",")):
         for name, offset in (("quarter, δ = 0", 0.0), ("half ring, δ = π/(2 z_f)", pitch / 4)):
-            n, first, steady, its, res = cost(level, offset, args.repeats)
-            print(f"| {level} | {name} | {n} | {first:.2f} | {steady:.2f} | {its} | {res:.1e} |", flush=True)
+            n, first, steady, res = cost(level, offset, args.repeats)
+            print(f"| {level} | {name} | {n} | {first:.2f} | {steady:.2f} | {res:.1e} |", flush=True)
     print(f"\nj+ (um) of the seed, {args.table_level} mesh, FE / analytic (arclength:min); tooth k at 2*pi*k/z_f + delta")
     print("| k | " + " | ".join(f"δ = {f:g} p: Θ_k, FE / analytic" for f in FRACTIONS) + " |")
     print("|---|" + "---|" * len(FRACTIONS))
