@@ -211,11 +211,10 @@ def backlash(design, phi=None, model=Analytic(), *, offset: float = 0.0, check: 
         hint = f"model=swgjax.Analytic({name}=...)" if name in _SETTINGS else "the documented arguments"
         raise TypeError(f"backlash() got the keyword {name!r}: pass {hint} instead")
     offset = check_offset(offset, design.z_flex)
-    if type(model).__name__ == "Corrected":
-        from ._corrected import Corrected, corrected_backlash
+    from ._corrected import Corrected, corrected_backlash  # it builds on this module
 
-        if isinstance(model, Corrected):
-            return corrected_backlash(design, tooth_angles(design, offset) if phi is None else phi, model, check)
+    if isinstance(model, Corrected):
+        return corrected_backlash(design, tooth_angles(design, offset) if phi is None else phi, model, check)
     if not isinstance(model, Analytic):
         return _fe_backlash(design, phi, model, offset)
     if phi is None:
