@@ -42,18 +42,25 @@ def _report(progress, message):
         progress(message)
 
 
-def assemble(prob: Problem, progress: Callable | None = None) -> tuple[Problem, Equilibrium, Equilibrium]:
-    """(the ring deformed by the wave generator alone, the assembled gear) at ψ = 0: the
-    generator's load in two steps without the CS (its scale s set by the FE's gauge, as in
-    the FE model), then the CS put on with s held (contact on: a preload where the design
-    interferes)."""
+def on_rollers(prob: Problem) -> tuple[Problem, Equilibrium]:
+    """(``prob`` with the CS tip corners as candidates, the ring deformed by the wave
+    generator alone) at ψ = 0: the generator's load in two steps without the CS, its scale
+    s set by the FE's gauge, as in the FE model (the state's points are those of the
+    given ``prob``)."""
     n2, P = prob.system.n_dofs, len(prob.points.xi)
     q, nu, s, lam = np.zeros(n2), 0.0, 0.0, np.zeros(P)
     for load in (0.5, 1.0):
         free = solve(prob, 0.0, q, nu, s, lam, scale=None, load=load, contact=False)
         q, nu, s = free.q, free.nu, free.s
-    prob = with_corners(prob, free.u)
-    eq = solve(prob, 0.0, free.q, free.nu, s, np.zeros(len(prob.points.xi)), scale=s)
+    return with_corners(prob, free.u), free
+
+
+def assemble(prob: Problem, progress: Callable | None = None) -> tuple[Problem, Equilibrium, Equilibrium]:
+    """(``prob`` with its corners, the ring on its rollers alone (:func:`on_rollers`), the
+    assembled gear) at ψ = 0: the CS put on with s held (contact on: a preload where the
+    design interferes)."""
+    prob, free = on_rollers(prob)
+    eq = solve(prob, 0.0, free.q, free.nu, free.s, np.zeros(len(prob.points.xi)), scale=free.s)
     _report(progress, f"assembly: {int(eq.active.sum())} contact points, {eq.iterations} iterations")
     return prob, free, eq
 

@@ -56,7 +56,7 @@ class Equilibrium(NamedTuple):
     iterations: int
 
 
-def _tie_matrix(system):
+def tie_matrix(system):
     n2 = system.n_dofs
     P = sp.identity(n2, format="csr")
     if system.rotation:
@@ -92,6 +92,47 @@ def _lcp(M, b):
     return lam
 
 
+def residual(prob: Problem, psi: float, q, nu: float, s: float, scale: float | None, load: float = 1.0):
+    """(FE state, free-row mask (2N,), displacements (N, 2), :class:`PointData`, G = ∂c/∂q,
+    the residual without the contact forces) at hub rotation ψ (rad); ``scale`` as for
+    :func:`solve`."""
+    c, system = prob.contact, prob.system
+    n2 = system.n_dofs
+    st = state(np.concatenate([q, [nu, s]]), prob.design, system, c.material, c.nonlinear, load, phase=psi)
+    free = np.asarray(free_rows(st.mask, system))[:n2]
+    u = _global(prob, q)
+    pd = point_data(prob, u, psi)
+    F0 = np.array(st.F)
+    F0[n2] -= cup_compliance(prob) * nu  # the cup (the rotation gauge made compliant)
+    if scale is not None:
+        F0[-1] = c.material.E * (s - scale)
+    return st, free, u, pd, _contact_gradient(prob, pd), F0
+
+
+def factor(prob: Problem, st, scale: float | None):
+    """The sparse LU of the tangent with the cup (and s held unless ``scale`` is None),
+    without the contact's curvature term Σλ∂²c/∂q² (with it the iterates cycle at the FS
+    tip corners)."""
+    system, E = prob.system, prob.contact.material.E
+    n2 = system.n_dofs
+    J = tangent(st, system, prob.contact.material).tocsr()
+    n = J.shape[0]
+    J = J + sp.csr_matrix(([-cup_compliance(prob)], ([n2], [n2])), shape=(n, n))
+    if scale is not None:  # the last row: E·(s − s_0)
+        J = sp.diags(np.r_[np.ones(n - 1), 0.0]) @ J + sp.csr_matrix(([E], ([n - 1], [n - 1])), shape=(n, n))
+    return spla.splu(J.tocsc(), permc_spec=PERMUTATION)
+
+
+def condense(lu, free, tie, G):
+    """(W, M): the response W = J⁻¹ [free·(tie·G); 0] (n × k) of the unknowns to unit
+    forces along the gap gradients G (2N × k), and M = Gᵀ W[:2N] (k × k), the change of
+    the k gaps per unit multipliers (the condensed compliance, mm per N/mm)."""
+    n2 = G.shape[0]
+    Gc = (sp.diags(free.astype(float)) @ tie @ G).toarray()
+    W = lu.solve(np.vstack([Gc, np.zeros((2, Gc.shape[1]))]))
+    return W, np.asarray(G.T @ W[:n2])
+
+
 def solve(prob: Problem, psi: float, q, nu, s, lam, *, scale: float | None, load: float = 1.0, contact: bool = True) -> Equilibrium:
     """The :class:`Equilibrium` at hub rotation ``psi`` (rad) from the start (q, ν, s, λ).
 
@@ -100,25 +141,15 @@ def solve(prob: Problem, psi: float, q, nu, s, lam, *, scale: float | None, load
     Raises :class:`ConvergenceError` with the history on failure.
     """
     c = prob.contact
-    system, E = prob.system, c.material.E
-    n2, P = system.n_dofs, len(prob.points.xi)
-    compliance = cup_compliance(prob)
-    Pt = _tie_matrix(system)
+    n2, P = prob.system.n_dofs, len(prob.points.xi)
+    Pt = tie_matrix(prob.system)
     q, lam = np.array(q, float), np.array(lam, float) * contact
     history, previous, same, cand, updates = [], None, False, None, 0
     for it in range(c.max_iterations + 1):
-        st = state(np.concatenate([q, [nu, s]]), prob.design, system, c.material, c.nonlinear, load, phase=psi)
-        free = np.asarray(free_rows(st.mask, system))[:n2]
-        u = _global(prob, q)
-        pd = point_data(prob, u, psi)
+        st, free, u, pd, G, F0 = residual(prob, psi, q, nu, s, scale, load)
         if cand is None:  # the candidates are held within a Newton solve (no switching between iterates)
             cand = pd.candidate
         active = lam > 0
-        G = _contact_gradient(prob, pd)
-        F0 = np.array(st.F)  # the residual without the contact forces
-        F0[n2] -= compliance * nu  # the cup (the rotation gauge made compliant)
-        if scale is not None:
-            F0[-1] = E * (s - scale)
         F = F0.copy()
         F[:n2] -= free * (Pt @ (G @ lam))
         rel = float(np.linalg.norm(F[:n2][free])) / st.scale if st.scale > 0 else 0.0  # 0 at the unloaded start
@@ -135,13 +166,7 @@ def solve(prob: Problem, psi: float, q, nu, s, lam, *, scale: float | None, load
         if it == c.max_iterations:
             break
         previous = active
-        D = sp.diags(free.astype(float))
-        J = tangent(st, system, c.material).tocsr()
-        n = J.shape[0]
-        J = J + sp.csr_matrix(([-compliance], ([n2], [n2])), shape=(n, n))  # no contact curvature term Σλ∂²c/∂q²: with it the iterates cycle at the FS tip corners
-        if scale is not None:  # the last row: E·(s − s_0)
-            J = sp.diags(np.r_[np.ones(n - 1), 0.0]) @ J + sp.csr_matrix(([E], ([n - 1], [n - 1])), shape=(n, n))
-        lu = spla.splu(J.tocsc(), permc_spec=PERMUTATION)
+        lu = factor(prob, st, scale)
         # The residual without the contact forces, then the contact forces of this step
         # from the linearized complementarity problem on the candidate points near contact.
         d0 = -lu.solve(F0)
@@ -149,9 +174,7 @@ def solve(prob: Problem, psi: float, q, nu, s, lam, *, scale: float | None, load
         lam = np.zeros(P)
         dq = d0
         if len(near):
-            Gc = (D @ Pt @ G[:, near]).toarray()
-            W = lu.solve(np.vstack([Gc, np.zeros((2, len(near)))]))
-            M = G[:, near].T @ W[:n2]
+            W, M = condense(lu, free, Pt, G[:, near])
             b = pd.c[near] + G[:, near].T @ d0[:n2]
             lam[near] = _lcp(np.asarray(M), np.asarray(b).ravel())
             dq = d0 + W @ lam[near]
