@@ -158,6 +158,13 @@ _LAZY = {
     "LoadCurve": "swgjax.contact._load",
     "Preload": "swgjax.contact._load",
     "load_curve": "swgjax.contact._load",
+    "ReducedContact": "swgjax.contact._reduced",
+    "reduced_contact": "swgjax.contact._reduced",
+    "reduced_gaps": "swgjax.contact._reduced",
+    "ReducedState": "swgjax.contact._complementarity",
+    "reduced_state": "swgjax.contact._complementarity",
+    "ReducedRating": "swgjax.contact._reduced_rating",
+    "reduced_rating": "swgjax.contact._reduced_rating",
 }
 """Public names whose modules import scipy, matplotlib, ezdxf or the FEM: loaded on first use."""
 

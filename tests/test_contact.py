@@ -6,6 +6,8 @@ preloaded assembly (examples/gear.toml interferes by about 25 µm), each compute
 
 import math
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -102,8 +104,91 @@ def test_cup_recovers_the_fe_assembly(preloaded):
         (lambda: swgjax.Contact(cup_wall=0.0), "cup_wall=0.0"),
         (lambda: swgjax.Contact(resolution="medium"), "resolution='medium'"),
         (lambda: swgjax.load_curve(swgjax.seed_design(), rating=3.0), "rating=3.0"),
+        (lambda: swgjax.reduced_contact(swgjax.seed_design(), cutoff=-1.0), "cutoff=-1.0"),
     ],
 )
 def test_bad_input(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+# --- the reduced model (docs/contact.md §5) against the contact FE of the same design ---
+
+
+@pytest.fixture(scope="module")
+def reduced():
+    return swgjax.reduced_contact(swgjax.load_design("examples/profile_optimum.toml"), COARSE)
+
+
+@pytest.fixture(scope="module")
+def reduced_rating(reduced):
+    return jax.jit(swgjax.reduced_rating)(reduced, jnp.zeros_like(reduced.xi))
+
+
+def test_reduced_compliance_is_symmetric_and_positive(reduced):
+    C = np.asarray(reduced.compliance)
+    assert np.allclose(C, C.T, atol=1e-9 * np.abs(C).max())  # built symmetric: the raw condensation is checked in the build
+    assert np.linalg.eigvalsh(C).min() > -1e-12 * np.abs(C).max()
+
+
+def test_reduced_reproduces_the_contact_fe(curve, reduced, reduced_rating):
+    r = reduced_rating
+    assert float(r.residual) < 1e-12  # mm: every complementarity solve converged
+    np.testing.assert_allclose(np.asarray(r.first_contact) * ARCMIN, np.asarray(curve.first_contact) * ARCMIN, atol=1e-3)
+    assert float(r.lost_motion) * ARCMIN == pytest.approx(curve.lost_motion * ARCMIN, abs=0.02)
+    for d, row in zip((1, -1), np.asarray(r.twist)):
+        for t, psi in zip((curve.rating.lost_motion_torque, curve.rating.knee_1, curve.rating.knee_2), row[:3]):
+            assert psi * ARCMIN == pytest.approx(curve.twist[(d, t)] * ARCMIN, abs=0.01)
+    # the torque at the FE's own twists, 0.05 T_R to 0.45 T_R (beyond, the FE ring's
+    # geometric nonlinearity away from the loaded teeth softens it: docs/contact.md §5)
+    state = jax.jit(swgjax.reduced_state)
+    zero = jnp.zeros_like(reduced.xi)
+    checked = 0
+    for br in curve.branches:
+        for s in br.states:
+            if 0.05 * curve.rating.rated <= abs(s.torque) <= 0.45 * curve.rating.rated:
+                assert float(state(reduced, zero, s.psi).torque) == pytest.approx(s.torque, rel=0.02)
+                checked += 1
+    assert checked >= 2
+
+
+def test_reduced_lost_motion_gradient(reduced):
+    # implicit derivatives of ψ(+T_LM) − ψ(−T_LM) in the gap offsets, against central differences
+    t = swgjax.Rating().lost_motion_torque
+
+    @jax.jit
+    def lost_motion(o):
+        up = swgjax.reduced_state(reduced, o, t, torque=True, start=0.65 / ARCMIN)
+        down = swgjax.reduced_state(reduced, o, -t, torque=True, start=-0.65 / ARCMIN)
+        return up.psi - down.psi
+
+    o = jnp.zeros_like(reduced.xi)
+    direction = jnp.asarray(np.random.default_rng(0).normal(size=o.shape)) * 1e-3  # mm
+    # the lost motion has a kink where a point starts to touch; one is 1 nm open here, so
+    # the differences must stay below that (h·|direction| ≈ 1e-8 mm; at 1e-6 mm they are 6 % off)
+    h = 1e-5
+    fd = (lost_motion(o + h * direction) - lost_motion(o - h * direction)) / (2 * h)
+    forward = jax.jvp(lost_motion, (o,), (direction,))[1]
+    reverse = jnp.vdot(jax.grad(lost_motion)(o), direction)
+    assert np.isfinite(float(forward)) and abs(float(fd)) > 1e-6
+    assert float(forward) == pytest.approx(float(fd), rel=1e-4)
+    assert float(reverse) == pytest.approx(float(forward), rel=1e-10)
+
+
+def test_reduced_vmap_equals_single(reduced):
+    o = jnp.stack([jnp.zeros_like(reduced.xi), jnp.full_like(reduced.xi, 2e-3)])
+    state = jax.jit(lambda o: swgjax.reduced_state(reduced, o, 1.2 / ARCMIN))
+    batched = jax.vmap(state)(o)
+    for k in range(2):
+        assert float(batched.torque[k]) == pytest.approx(float(state(o[k]).torque), rel=1e-12)
+    assert float(batched.torque[1]) < float(batched.torque[0])  # 2 µm more clearance: less torque at the same twist
+
+
+def test_reduced_gaps_from_a_clearance_model(reduced):
+    # the analytic model moves each flank by its clearance against the FE's; a grad flows to the design
+    design = swgjax.load_design("examples/profile_optimum.toml")
+    o = swgjax.reduced_gaps(reduced, design, swgjax.Analytic())
+    assert o.shape == reduced.xi.shape and np.all(np.isfinite(np.asarray(o)))
+    assert np.max(np.abs(np.asarray(o))) < 0.02  # mm: the models agree on the clearances to tens of µm
+    g = jax.grad(lambda d: jnp.sum(swgjax.reduced_gaps(reduced, d, swgjax.Analytic())))(design)
+    assert np.isfinite(float(g.module)) and float(g.module) != 0.0

@@ -126,7 +126,7 @@ def branch(prob: Problem, eq0: Equilibrium, direction: int, rating: Rating, prog
         eqs.append(eq)
         _report(progress, f"direction {direction:+d}: psi {eq.psi * ARCMIN:+.4f} arcmin, T {st.torque:+.4f} N·m, "
                 f"{len(st.engaged)} teeth, {st.iterations} iterations")
-        if direction * stiffness > 0:
+        if stiffness > 0:  # ΔT/Δψ: positive both ways
             dpsi = direction * target / steps / abs(stiffness)
         if len(states) > 4 * steps + 4:
             raise ConvergenceError(f"direction {direction:+d}: T_R = {target} N·m not reached in {len(states)} steps", eq.history)

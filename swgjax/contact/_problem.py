@@ -190,17 +190,61 @@ def tooth_distance(design, geom, x, pb, s):
     return jnp.where(beyond_flank, flank, jnp.where(beyond_land, land, rounding))
 
 
+def fs_gap(design, geom, e, t, pb, s):
+    """The gap (mm) of the FS point x = Σ N_a(t) e_a of the quadratic edge e (3, 2)
+    against the CS tooth bounding the space centred at pb on side s:
+    :func:`tooth_distance`."""
+    return tooth_distance(design, geom, _edge_shape(t) @ e, pb, s)
+
+
+def _closest(e, C):
+    """The edge parameter t ∈ [−1, 1] of the point of the edge e (3, 2) closest to C."""
+    second = e[0] - 2 * e[1] + e[2]
+
+    def step(_, t):
+        x, dx = _edge_shape(t) @ e, _edge_shape_derivative(t) @ e
+        f, df = jnp.dot(x - C, dx), jnp.dot(dx, dx) + jnp.dot(x - C, second)
+        return jnp.clip(t - f / jnp.where(df > 0, df, 1.0), -1.0, 1.0)
+
+    return jax.lax.fori_loop(0, 8, step, 0.0)
+
+
+def _corner(design, geom, pb, s):
+    a = pb + s * cs_half_angle(design, geom, geom.ra2)
+    return geom.ra2 * jnp.stack([jnp.sin(a), jnp.cos(a)])
+
+
+def corner_near(design, geom, e, pb, s):
+    """(t, near): the edge parameter of the point of the FS edge e (3, 2) closest to the
+    CS tip corner of side s, and whether the corner is a candidate (that point inside
+    the edge, within 0.1 m of the corner)."""
+    C = _corner(design, geom, pb, s)
+    t = _closest(e, C)
+    return t, (jnp.abs(t) < 1.0) & (radius(*(C - _edge_shape(t) @ e)) <= 0.1 * design.module)
+
+
+def corner_gap(design, geom, e, pb, s, t=None):
+    """The gap (mm) of the CS tip corner C of side s of the space centred at pb (on r_a2,
+    at the CS flank's angle) against the FS edge e (3, 2): the signed distance (C − x*)·n
+    of C from its closest point x* = x(t) on the edge (n the FS tooth's outward normal;
+    < 0: the corner is inside the tooth). t (default: the closest point's) is held fixed
+    in the derivatives."""
+    C = _corner(design, geom, pb, s)
+    if t is None:
+        t = jax.lax.stop_gradient(_closest(e, C))
+    dx = _edge_shape_derivative(t) @ e
+    n = s * jnp.stack([dx[1], -dx[0]]) / radius(dx[0], dx[1])
+    return jnp.dot(C - _edge_shape(t) @ e, n)
+
+
 @jax.jit
 def _point_data(design, xe, xi, phi_b, side):
-    """An FS point x = Σ N_a(ξ) x_a against the CS tooth: c = :func:`tooth_distance`."""
+    """The FS points against the CS tooth: c = :func:`fs_gap`."""
     geom = geometry(design)
 
     def one(e, t, pb, s):
-        def gap(flat):
-            x = _edge_shape(t) @ flat.reshape(3, 2)
-            return tooth_distance(design, geom, x, pb, s)
-
         flat = e.reshape(-1)
+        gap = lambda flat: fs_gap(design, geom, flat.reshape(3, 2), t, pb, s)
         c, grad = jax.value_and_grad(gap)(flat)
         x = _edge_shape(t) @ e
         dx = _edge_shape_derivative(t) @ e
@@ -213,35 +257,17 @@ def _point_data(design, xe, xi, phi_b, side):
 
 @jax.jit
 def _corner_data(design, xe, phi_b, side):
-    """The CS tip corner C (on r_a2, at the CS flank's angle) against the FS edge: c is
-    the signed distance (C − x*)·n of C from its closest point x* on the edge (n the FS
-    tooth's outward normal; c < 0: the corner is inside the tooth), with x* held fixed in
-    the derivatives. A candidate where x* lies inside the edge within 0.1 m of C."""
+    """The CS tip corners against the FS edges: c = :func:`corner_gap`. A candidate where
+    the closest point lies inside the edge within 0.1 m of the corner."""
     geom = geometry(design)
 
     def one(e, pb, s):
-        a = pb + s * cs_half_angle(design, geom, geom.ra2)
-        C = geom.ra2 * jnp.stack([jnp.sin(a), jnp.cos(a)])
-        second = e[0] - 2 * e[1] + e[2]
-
-        def step(_, t):
-            x, dx = _edge_shape(t) @ e, _edge_shape_derivative(t) @ e
-            f, df = jnp.dot(x - C, dx), jnp.dot(dx, dx) + jnp.dot(x - C, second)
-            return jnp.clip(t - f / jnp.where(df > 0, df, 1.0), -1.0, 1.0)
-
-        t = jax.lax.stop_gradient(jax.lax.fori_loop(0, 8, step, 0.0))
-
-        def gap(flat):
-            ee = flat.reshape(3, 2)
-            x, dx = _edge_shape(t) @ ee, _edge_shape_derivative(t) @ ee
-            n = s * jnp.stack([dx[1], -dx[0]]) / radius(dx[0], dx[1])
-            return jnp.dot(C - x, n)
-
+        t, near = corner_near(design, geom, e, pb, s)
         flat = e.reshape(-1)
+        gap = lambda flat: corner_gap(design, geom, flat.reshape(3, 2), pb, s, t)
         c, grad = jax.value_and_grad(gap)(flat)
         x = _edge_shape(t) @ e
         dx = _edge_shape_derivative(t) @ e
-        near = (jnp.abs(t) < 1.0) & (radius(*(C - x)) <= 0.1 * design.module)
         return c, grad, jax.hessian(gap)(flat), grad.reshape(3, 2).sum(0), x, radius(x[0], x[1]), radius(dx[0], dx[1]), near
 
     return jax.vmap(one)(xe, phi_b, side)
