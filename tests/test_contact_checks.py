@@ -156,8 +156,8 @@ def test_small_load_stiffness_of_the_tied_linear_solve(gear, d):
     assert d * dlam[0] > 0 and abs(rate[tied[0]]) <= 1e-9  # it loads; the tie holds
     stiffness = torque_rate(prob, eq_s, dy[prob.system.n_dofs])
     secant = (measure(prob, after).torque - measure(prob, eq_s).torque) / (after.psi - psi_s)
-    # the secant over STEP·ψ_s differs from the tangent by its curvature, linear in the
-    # step: measured 2.8e-6 relative (8.8e-5 at ten times the step); the Newton tolerance
-    # on a torque of 6e-5 N·m adds about 2e-6
+    # the secant over STEP·ψ_s differs from the tangent by the curvature of T(ψ), linear in
+    # the step: measured 2.7e-6 relative (8.2e-6 at three times the step, 2.7e-5 at ten
+    # times), so the Newton tolerance adds less than 1e-7
     assert secant == pytest.approx(stiffness, rel=1e-5)
     assert 300 < stiffness < 340  # N·m/rad: one point (and its π-image) in contact, coarse mesh
