@@ -112,7 +112,7 @@ def test_bad_input(make, match):
         make()
 
 
-# --- the reduced model (docs/contact.md §5) against the contact FE of the same design ---
+# --- the reduced model (docs/contact.md §6) against the contact FE of the same design ---
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +140,7 @@ def test_reduced_reproduces_the_contact_fe(curve, reduced, reduced_rating):
         for t, psi in zip((curve.rating.lost_motion_torque, curve.rating.knee_1, curve.rating.knee_2), row[:3]):
             assert psi * ARCMIN == pytest.approx(curve.twist[(d, t)] * ARCMIN, abs=0.01)
     # the torque at the FE's own twists, 0.05 T_R to 0.45 T_R (beyond, the FE ring's
-    # geometric nonlinearity away from the loaded teeth softens it: docs/contact.md §5)
+    # geometric nonlinearity away from the loaded teeth softens it: docs/contact.md §6)
     state = jax.jit(swgjax.reduced_state)
     zero = jnp.zeros_like(reduced.xi)
     checked = 0

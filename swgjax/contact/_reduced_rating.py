@@ -1,4 +1,4 @@
-"""The catalogue quantities of the reduced model (docs/contact.md §5), as the contact FE
+"""The catalogue quantities of the reduced model (docs/contact.md §6), as the contact FE
 reports them (:class:`swgjax.LoadCurve`), traced: ``jit``, ``vmap`` over gap offsets
 (tolerance samples, sweeps) and ``grad``."""
 
