@@ -139,17 +139,15 @@ def test_reduced_reproduces_the_contact_fe(curve, reduced, reduced_rating):
     for d, row in zip((1, -1), np.asarray(r.twist)):
         for t, psi in zip((curve.rating.lost_motion_torque, curve.rating.knee_1, curve.rating.knee_2), row[:3]):
             assert psi * ARCMIN == pytest.approx(curve.twist[(d, t)] * ARCMIN, abs=0.01)
-    # the torque at the FE's own twists, 0.05 T_R to 0.45 T_R (beyond, the FE ring's
-    # geometric nonlinearity away from the loaded teeth softens it: docs/contact.md §6)
+    # the torque at the FE's own twists up to 0.45 T_R: at the catalogue torques and at
+    # the branches' states (beyond, the reduced model is stiffer: docs/contact.md §6)
     state = jax.jit(swgjax.reduced_state)
     zero = jnp.zeros_like(reduced.xi)
-    checked = 0
-    for br in curve.branches:
-        for s in br.states:
-            if 0.05 * curve.rating.rated <= abs(s.torque) <= 0.45 * curve.rating.rated:
-                assert float(state(reduced, zero, s.psi).torque) == pytest.approx(s.torque, rel=0.02)
-                checked += 1
-    assert checked >= 2
+    rating = curve.rating
+    pairs = [(curve.twist[(d, t)], d * t) for d in (1, -1) for t in (rating.lost_motion_torque, rating.knee_1, rating.knee_2)]
+    pairs += [(s.psi, s.torque) for br in curve.branches for s in br.states if 0.05 * rating.rated <= abs(s.torque) <= 0.45 * rating.rated]
+    for psi, torque in pairs:
+        assert float(state(reduced, zero, psi).torque) == pytest.approx(torque, rel=0.02)
 
 
 def test_reduced_lost_motion_gradient(reduced):
