@@ -6,7 +6,7 @@ from typing import Callable, NamedTuple
 
 from ._curve import ARCMIN, Branch, assemble, branch, twist_at
 from ._measure import State, measure
-from ._problem import problem
+from ._problem import Problem, problem
 from ._settings import Contact, Rating
 
 
@@ -29,6 +29,8 @@ class LoadCurve(NamedTuple):
     lost_motion: float  # ψ(+T_LM) − ψ(−T_LM), rad
     stiffness: tuple  # ((K_1, K_2, K_3) of +, of −), N·m/rad
     rating: Rating
+    at: dict  # {(d, T): State} at d·T, the states of ``twist``
+    problem: Problem  # the static data: the teeth's angles ``phi`` and the candidate ``points``
 
     @property
     def backlash(self) -> float:
@@ -79,10 +81,10 @@ def load_curve(design, contact: Contact = Contact(), rating: Rating = Rating(), 
         reasons.append(f"roller load {max(abs(state.roller_load)):.0f} N > bearing_limit {contact.bearing_limit:g} N")
     preload = Preload(state, depth, not reasons, tuple(reasons))
     branches: list[Branch] = [branch(prob, eq0, d, rating, progress) for d in (1, -1)]
-    twist = {}
+    twist, at = {}, {}
     for br in branches:
         for t in (rating.lost_motion_torque, rating.knee_1, rating.knee_2, rating.rated):
-            twist[(br.direction, t)] = twist_at(prob, br, br.direction * t, rating)[0]
+            twist[(br.direction, t)], at[(br.direction, t)] = twist_at(prob, br, br.direction * t, rating)
     lm = twist[(1, rating.lost_motion_torque)] - twist[(-1, rating.lost_motion_torque)]
     return LoadCurve(
         preload,
@@ -92,4 +94,6 @@ def load_curve(design, contact: Contact = Contact(), rating: Rating = Rating(), 
         lm,
         tuple(_stiffness(twist, d, rating) for d in (1, -1)),
         rating,
+        at,
+        prob,
     )

@@ -27,7 +27,9 @@ class State(NamedTuple):
     tooth_force: np.ndarray  # (T,) |contact force| per tooth of the half ring, N (its π-image carries the same)
     tooth_torque: np.ndarray  # (T,) each tooth's share of contact_torque (and its image's), N·m
     point_force: np.ndarray  # (P,) |force| per candidate point, N
-    peak_pressure: float  # largest contact force per flank length / b, MPa (on the mesh's scale)
+    point_radius: np.ndarray  # (P,) radius of each candidate point (deformed; a CS corner's: of its closest FS point), mm
+    point_pressure: np.ndarray  # (P,) contact force per flank length / b at each Gauss point, MPa (on the mesh's scale; 0 at the corners)
+    peak_pressure: float  # the largest point_pressure, MPa
     roller_load: np.ndarray  # (R,) radial load of each roller of the half ring, N
     rim_max: float  # largest rim von Mises (singular at the sharp roots), MPa
     inner_max: float  # largest von Mises on the inner surface r_in (converges), MPa
@@ -94,6 +96,8 @@ def measure(prob: Problem, eq: Equilibrium) -> State:
         tooth_force=tooth_force,
         tooth_torque=-tooth_moment * scale,
         point_force=force,
+        point_radius=eq.points.r,
+        point_pressure=pressure,
         peak_pressure=float(pressure.max(initial=0.0)),
         roller_load=np.array([float(np.sum(F[2 * inner[g]])) * b for g in groups]),
         rim_max=rim.max,

@@ -67,7 +67,7 @@ class Contact:
         known_keys(table, keys, where)
         values = {k: v for k, v in table.items() if k not in ("E", "nu")}
         try:
-            return cls(face_width=face_width, material=Material(table.get("E", Material.E), table.get("nu", Material.nu)), **values)
+            return cls(face_width=face_width, material=Material(table.get("E", Material().E), table.get("nu", Material().nu)), **values)
         except (ValueError, TypeError) as e:
             raise ValueError(f"{where}: {e}") from None
 
