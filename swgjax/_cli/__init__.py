@@ -17,7 +17,7 @@ from importlib.metadata import entry_points
 
 from .._infra._compile_cache import ENV_VAR, OFF, enable_compile_cache
 
-COMMANDS = ("swgjax._cli._compare", "swgjax._cli._coning", "swgjax._cli._export", "swgjax._cli._fem", "swgjax._cli._sweep", "swgjax._cli._review")
+COMMANDS = ("swgjax._cli._compare", "swgjax._cli._coning", "swgjax._cli._export", "swgjax._cli._fem", "swgjax._cli._load", "swgjax._cli._sweep", "swgjax._cli._review")
 """Modules whose ``register(subparsers)`` adds a built-in subcommand."""
 
 
