@@ -8,6 +8,8 @@ own tables.
 
 from __future__ import annotations
 
+import dataclasses
+
 from ._common import (
     add_config_argument,
     add_json_argument,
@@ -24,6 +26,7 @@ from .._io import load_design, read_toml
 from .._design import seed_design
 from .._infra._units import known_keys
 from .._review._checks import ReviewSettings
+from ..contact._settings import Rating
 
 ARTIFACTS = {
     "review.json": "every verdict with its numbers (as --json)",
@@ -32,7 +35,7 @@ ARTIFACTS = {
 }
 """The files of ``--out DIR``."""
 
-REVIEW_KEYS = ("positions", "fe_offsets", "fe_resolution", "method", "flank_samples", "samples", "seed", "check", "p_max", "min_land", "strain_limit")
+REVIEW_KEYS = ("positions", "fe_offsets", "fe_resolution", "method", "flank_samples", "samples", "seed", "check", "p_max", "min_land", "strain_limit", "load")
 """The keys of a ``[review]`` table."""
 STUDY_TABLES = ("variables", "model", "objective", "optimizer", "fe_stage")
 """Tables of a study config that the review does not read."""
@@ -47,13 +50,14 @@ def register(subparsers) -> None:
         description=(
             "Judges the design of --design (default: the seed) by every model: the analytic model at the tooth "
             "angles and over the cycle, the nonlinear FE at the tooth angles and between them, the as-built "
-            "gears under the tolerances of --config, manufacturability and the no-load output backlash "
-            "(docs/review.md). Exit 0 if every judged verdict passes, 1 if one fails."
+            "gears under the tolerances of --config, manufacturability, the no-load output backlash "
+            "and, with --load, the gear under load by the contact FE (docs/review.md). Exit 0 if every judged verdict passes, 1 if one fails."
         ),
     )
     p.add_argument("--design", metavar="FILE.toml", help="design file (default: the seed design)")
-    add_config_argument(p, what="review or study config: [review], [tolerances] or [robust] (docs/review.md)")
+    add_config_argument(p, what="review or study config: [review], [tolerances] or [robust], [rating] (docs/review.md)")
     p.add_argument("--quick", action="store_true", help="a coarse review: 4 WG positions per pitch, 2 FE offsets on the coarse mesh, 2000 as-built gears (200 checked exactly)")
+    p.add_argument("--load", action="store_true", help="also run the contact FE from assembly to +-T_R on the review's FE mesh (about a minute coarse; [review] load = true)")
     add_json_argument(p, "every verdict with its numbers")
     add_plot_argument(p, "the review at a glance")
     add_out_argument(p, ARTIFACTS)
@@ -66,7 +70,7 @@ def settings_from_config(cfg: dict, where: str) -> ReviewSettings:
     from .._analytic_model import Analytic
     from .._as_built._tolerance import Tolerances
 
-    tables = ("review", "tolerances", "robust", *STUDY_TABLES)
+    tables = ("review", "tolerances", "robust", "rating", *STUDY_TABLES)
     known_keys(cfg, tables, where, noun="table")
     if "tolerances" in cfg and "robust" in cfg:
         raise ValueError(f"{where}: the tolerances are given twice, by [tolerances] and by [robust]: give one")
@@ -82,6 +86,8 @@ def settings_from_config(cfg: dict, where: str) -> ReviewSettings:
         if "p_max" in robust and "p_max" not in values:
             values["p_max"] = robust["p_max"]
         sigmas = {k: v for k, v in robust.items() if k != "p_max"}
+    if "rating" in cfg:
+        kwargs["rating"] = Rating.from_dict(cfg["rating"], f"{where}: [rating]")
     if sigmas:
         kwargs["tolerances"] = Tolerances.from_table(sigmas, f"{where}: [{'robust' if 'robust' in cfg else 'tolerances'}]")
     return ReviewSettings(**values, **kwargs)
@@ -102,6 +108,8 @@ def run(args) -> int:
         settings = settings_from_config(read_toml(path), str(path))
     if args.quick:
         settings = settings.quick()
+    if args.load:
+        settings = dataclasses.replace(settings, load=True)
     progress = Progress("review", args.quiet)
     from .._review._review import review  # the models load here, after every argument was checked
 

@@ -20,6 +20,7 @@ from .._output_backlash import ARCMIN, SHARING_TRAVEL, output_backlash
 from .._profiles import cs_half_angle, fs_half_angle
 from .._rim import DEFAULT_STRAIN_LIMIT, max_rim_bending_strain
 from .._summary import flank_summary
+from ..contact._settings import Contact, Rating
 from .._infra._units import DEG, UM, integer, number
 
 
@@ -43,6 +44,9 @@ class ReviewSettings:
         min_land: the smallest tooth thickness and space width allowed along every flank, mm;
             None: 0.1 module.
         strain_limit: the largest rim bending strain allowed.
+        load: also run the contact FE from assembly to ±T_R on the ``fe_resolution``
+            mesh (:func:`swgjax.load_curve`, about a minute on the coarse mesh).
+        rating: the rated and knee torques of the load verdict (:class:`swgjax.Rating`).
     """
 
     positions: int = 8
@@ -56,6 +60,8 @@ class ReviewSettings:
     p_max: float = 0.01
     min_land: float | None = None
     strain_limit: float = DEFAULT_STRAIN_LIMIT
+    load: bool = False
+    rating: Rating = Rating()
 
     def __post_init__(self):
         for name in ("positions", "fe_offsets", "samples", "check"):
@@ -68,6 +74,10 @@ class ReviewSettings:
             number("min_land", self.min_land, low=0.0, unit="mm")
         if not isinstance(self.model, Analytic):
             raise ValueError(f"model={self.model!r} is invalid: allowed is a swgjax.Analytic (the analytic verdicts)")
+        if not isinstance(self.load, bool):
+            raise ValueError(f"load={self.load!r} is invalid: allowed is true or false")
+        if not isinstance(self.rating, Rating):
+            raise ValueError(f"rating={self.rating!r} is invalid: allowed is a swgjax.Rating")
 
     def quick(self) -> ReviewSettings:
         """A coarse review: 4 positions, 2 FE offsets on the coarse mesh, 64 flank samples,
@@ -325,3 +335,32 @@ def as_built(design, settings: ReviewSettings, shared: Shared | None = None) -> 
         f"{c.p_max:g}-quantile of the worst clearance {c.quantile_worst:+.3f} um, median {c.median_worst:+.3f} um"
     )
     return Verdict(name, bool(c.passed), figure, data)
+
+
+def load(design, settings: ReviewSettings) -> Verdict:
+    """The contact FE from assembly to ±T_R (:func:`swgjax.load_curve` on the review's FE
+    mesh, ``rating``): passes when the preload, if any, is within the limits of
+    :class:`swgjax.Contact`. The figure: the lost motion, K_1 each way, the play or zero
+    backlash and the preload; the data also K_2, K_3 (docs/contact.md §5)."""
+    from ..contact._load import load_curve
+    from ..contact._report import verdict
+
+    curve = load_curve(design, Contact(resolution=settings.fe_resolution), settings.rating)
+    passed, text = verdict(curve)
+    r = settings.rating
+    data = {
+        "backlash_arcmin": curve.backlash * ARCMIN,
+        "first_contact_arcmin": [x * ARCMIN for x in curve.first_contact],
+        "lost_motion_arcmin": curve.lost_motion * ARCMIN,
+        "lost_motion_torque_Nm": r.lost_motion_torque,
+        "stiffness_Nm_per_rad": {"plus": list(curve.stiffness[0]), "minus": list(curve.stiffness[1])},
+        "preload_teeth": len(curve.preload.state.engaged),
+        "preload_reasons": list(curve.preload.reasons),
+        "interference_mm": curve.preload.interference,
+    }
+    k = curve.stiffness
+    figure = (
+        f"lost motion {data['lost_motion_arcmin']:.3f} arcmin at ±{r.lost_motion_torque:.3g} N·m, K1 {k[0][0]:.0f}/{k[1][0]:.0f} N·m/rad (+/-); "
+        f"{text} ({settings.fe_resolution} mesh)"
+    )
+    return Verdict("load, assembly to ±T_R", passed, figure, data)

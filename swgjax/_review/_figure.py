@@ -66,13 +66,14 @@ def review_figure(r: Review) -> Figure:
     ax = axes[1][1]
     ax.set_axis_off()
     ax.set_title("verdicts")
-    y = 1.0
-    for v in r.verdicts:
-        text = _wrap(v.figure)
+    texts = [_wrap(v.figure) for v in r.verdicts]
+    steps = np.array([0.075 + 0.04 * (text.count("\n") + 1) for text in texts])
+    y, steps = 1.0, steps * min(1.0, 1.0 / steps.sum())  # the gaps narrowed to fit the panel
+    for v, text, step in zip(r.verdicts, texts, steps):
         ax.text(0.0, y, LABELS[v.passed], color=COLOURS[v.passed], weight="bold", transform=ax.transAxes, va="top", fontsize=10)
         ax.text(0.1, y, v.name, transform=ax.transAxes, va="top", fontsize=9, weight="bold")
         ax.text(0.1, y - 0.045, text, transform=ax.transAxes, va="top", fontsize=7.5)
-        y -= 0.075 + 0.04 * (text.count("\n") + 1)
+        y -= step
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=min(6, len(labels)), frameon=False, fontsize=8)
     fig.suptitle(f"design review: {'PASS' if r.passed else 'FAIL'}", color=COLOURS[r.passed], weight="bold")

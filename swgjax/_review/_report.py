@@ -47,6 +47,8 @@ def review_payload(r: Review) -> dict:
         "p_max": s.p_max,
         "min_land_mm": s.min_land,
         "strain_limit": s.strain_limit,
+        "load": s.load,
+        "rating_Nm": dataclasses.asdict(s.rating),
     }
     verdicts = [{"name": v.name, "passed": v.passed, "figure": v.figure, "data": v.data} for v in r.verdicts]
     return _clean({"design": design_to_dict(r.design), "settings": settings, "passed": r.passed, "verdicts": verdicts})

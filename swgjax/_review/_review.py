@@ -18,6 +18,9 @@ CHECKS: tuple[tuple[str, Callable], ...] = (
 )
 """(progress label, check) in the order the review runs and reports them."""
 
+LOAD = ("contact FE from assembly to ±T_R", _checks.load)
+"""The check of ``ReviewSettings.load``, run last."""
+
 _SHARING = (_checks.fe, _checks.as_built, _checks.output)
 """The checks that share the FE solves, the corrected model and the as-built gears."""
 
@@ -50,7 +53,7 @@ def review(design, settings: ReviewSettings = ReviewSettings(), progress=None) -
 
     check_inputs(design, FE(resolution=settings.fe_resolution))  # the FE's needs, before any computation
     verdicts, shared = [], _checks.Shared(design, settings)  # the FE solves, the corrected model, the as-built gears
-    for label, check in CHECKS:
+    for label, check in CHECKS + ((LOAD,) if settings.load else ()):
         if progress is not None:
             progress(f"{label} ...")
         verdicts.append(check(design, settings, shared) if check in _SHARING else check(design, settings))
