@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from ..figures import PHI, figure_legend, finish, panels
 from ._curve import ARCMIN
 from ._load import LoadCurve
-from ._report import share, torques
+from ._report import labelled_states, share, torques
 
 PSI = "hub rotation ψ [arcmin]"
 TORQUE = "hub torque T [N·m]"
@@ -22,8 +22,7 @@ LABELS = {"T_LM": "$T_{LM}$", "T_1": "$T_1$", "T_2": "$T_2$", "T_R": "$T_R$"}
 
 def _curve_points(curve: LoadCurve, d: int) -> tuple[np.ndarray, np.ndarray]:
     """ψ [arcmin] and T [N·m] of direction d: the branch's states and the catalogue states, by ψ·d."""
-    br = curve.branches[0 if d == 1 else 1]
-    states = sorted([*br.states, *(curve.at[(d, t)] for t in torques(curve).values())], key=lambda s: d * s.psi)
+    states = [s for _, s in labelled_states(curve, d)]
     return np.array([s.psi for s in states]) * ARCMIN, np.array([s.torque for s in states])
 
 
@@ -54,7 +53,7 @@ def torque_twist_figure(curve: LoadCurve) -> Figure:
             lm = [curve.twist[(d, names["T_LM"])] * ARCMIN for d in (1, -1)]
             ax.plot(lm, [names["T_LM"], -names["T_LM"]], "s", ms=6, color="tab:green", label=f"±$T_{{LM}}$: lost motion {curve.lost_motion * ARCMIN:.3f} arcmin")
             ax.set_ylim(-limit, limit)
-            visible = np.concatenate([_curve_points(curve, d)[0][np.abs(_curve_points(curve, d)[1]) <= limit] for d in (1, -1)])
+            visible = np.concatenate([psi[np.abs(T) <= limit] for psi, T in (_curve_points(curve, d) for d in (1, -1))])
             span = max(abs(visible).max(), max(abs(x) for x in lm))
             ax.set_xlim(-1.1 * span, 1.1 * span)
         finish(ax, PSI, TORQUE, "to ±$T_R$" if limit is None else f"small loads, |T| ≤ {limit:.3g} N·m")

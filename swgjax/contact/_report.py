@@ -62,7 +62,7 @@ def verdict(curve: LoadCurve) -> tuple[bool, str]:
     return p.passes, f"{play}; {preload}"
 
 
-def _rows(curve: LoadCurve, d: int) -> list[tuple[str, State]]:
+def labelled_states(curve: LoadCurve, d: int) -> list[tuple[str, State]]:
     """(label, state) of one direction: the branch's states and the catalogue states, by ψ·d."""
     br = curve.branches[0 if d == 1 else 1]
     labels = ["assembly"] + [""] * (len(br.states) - 1)
@@ -90,7 +90,7 @@ def format_branch(curve: LoadCurve, d: int) -> str:
             f"{s.residual:.1e}",
             str(s.iterations),
         ]
-        for label, s in _rows(curve, d)
+        for label, s in labelled_states(curve, d)
     ]
     return table(header, rows, align="l" + "r" * (len(header) - 1))
 
