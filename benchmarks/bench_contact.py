@@ -2,6 +2,7 @@
 
 Run:  python benchmarks/bench_contact.py                 (about 10 min on 2 cores, coarse mesh)
       python benchmarks/bench_contact.py --resolution default --samples 16
+      python benchmarks/bench_contact.py --reduced-only      (the reduced model's cost alone, about 3 min)
 
 Work, on ``examples/profile_optimum.toml``:
 
@@ -49,6 +50,7 @@ def main() -> None:
     p.add_argument("--resolution", default="coarse")
     p.add_argument("--samples", type=int, default=8, help="gap-offset samples of the vmapped rating")
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--reduced-only", action="store_true", help="skip the contact FE curve and the agreement tables")
     args = p.parse_args()
 
     import jax
@@ -60,24 +62,27 @@ def main() -> None:
     contact = swgjax.Contact(resolution=args.resolution)
     rating = swgjax.Rating()
     t = time.perf_counter()
-    curve = swgjax.load_curve(design, contact, rating)
+    curve = None if args.reduced_only else swgjax.load_curve(design, contact, rating)
     fe_time = time.perf_counter() - t
     t = time.perf_counter()
     red = swgjax.reduced_contact(design, contact)
     build_time = time.perf_counter() - t
     zero = jnp.zeros_like(red.xi)
     print(f"design {args.design}, {args.resolution} mesh, K = {red.xi.shape[0]} points, {jax.device_count()} device(s)")
-    print(f"contact FE curve (both ways to T_R): {fe_time:.1f} s;  reduced build: {build_time:.1f} s")
+    if curve is not None:
+        print(f"contact FE curve (both ways to T_R): {fe_time:.1f} s")
+    print(f"reduced build: {build_time:.1f} s")
 
     rate = lambda o: swgjax.reduced_rating(red, o, rating)
     c1, s1, single = timed(rate, zero, repeats=args.repeats)
+    psi_s = np.asarray(single(zero).first_contact)
     offsets = jnp.asarray(np.random.default_rng(0).normal(scale=1e-3, size=(args.samples,) + zero.shape))  # 1 µm scatter
     cb, sb, _ = timed(jax.vmap(rate), offsets, repeats=args.repeats)
     t_lm = rating.lost_motion_torque
 
     def lost_motion(o):
-        up = swgjax.reduced_state(red, o, t_lm, torque=True, start=curve.first_contact[0])
-        down = swgjax.reduced_state(red, o, -t_lm, torque=True, start=-curve.first_contact[1])
+        up = swgjax.reduced_state(red, o, t_lm, torque=True, start=psi_s[0])
+        down = swgjax.reduced_state(red, o, -t_lm, torque=True, start=-psi_s[1])
         return up.psi - down.psi
 
     cf, sf, _ = timed(lost_motion, zero, repeats=args.repeats)
@@ -87,6 +92,8 @@ def main() -> None:
     print(f"| reduced rating, vmap over {args.samples} samples | {cb:.1f} | {sb:.2f} ({sb / args.samples:.2f} per sample) |")
     print(f"| reduced lost motion (2 solves) | {cf:.1f} | {sf:.2f} |")
     print(f"| its gradient in all K offsets | {cg:.1f} | {sg:.2f} ({sg / sf:.2f} × forward) |")
+    if curve is None:
+        return
     print(f"contact FE curve / one steady reduced rating: {fe_time / s1:.0f}×")
 
     r = single(zero)

@@ -112,7 +112,7 @@ def test_bad_input(make, match):
         make()
 
 
-# --- the reduced model (docs/contact.md §6) against the contact FE of the same design ---
+# --- the reduced model (docs/contact.md §7) against the contact FE of the same design ---
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +140,7 @@ def test_reduced_reproduces_the_contact_fe(curve, reduced, reduced_rating):
         for t, psi in zip((curve.rating.lost_motion_torque, curve.rating.knee_1, curve.rating.knee_2), row[:3]):
             assert psi * ARCMIN == pytest.approx(curve.twist[(d, t)] * ARCMIN, abs=0.01)
     # the torque at the FE's own twists up to 0.45 T_R: at the catalogue torques and at
-    # the branches' states (beyond, the reduced model is stiffer: docs/contact.md §6)
+    # the branches' states (beyond, the reduced model is stiffer: docs/contact.md §7)
     state = jax.jit(swgjax.reduced_state)
     zero = jnp.zeros_like(reduced.xi)
     rating = curve.rating

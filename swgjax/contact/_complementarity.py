@@ -1,4 +1,4 @@
-"""The reduced model's contact problem (docs/contact.md §6): λ ≥ 0, g ≥ 0, λ·g = 0 with
+"""The reduced model's contact problem (docs/contact.md §7): λ ≥ 0, g ≥ 0, λ·g = 0 with
 g = c(e₀ + v ψ + E λ, ψ) + o, and ψ given or the torque T = t₀ + k ψ + h·λ given.
 
 A smoothed Fischer–Burmeister Newton on the unknowns (w = κλ, ψ), κ the mean diagonal

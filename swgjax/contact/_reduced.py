@@ -1,5 +1,5 @@
 """The reduced contact model: the contact FE condensed onto its candidate points
-(docs/contact.md §6).
+(docs/contact.md §7).
 
 Built once from the contact FE at the ring on its rollers (ψ = 0, no CS): the K candidate
 points within ``cutoff`` of the CS and, about that state, linear in the multipliers λ
