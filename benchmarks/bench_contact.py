@@ -11,6 +11,8 @@ Work, on ``examples/profile_optimum.toml``:
   ``swgjax.reduced_rating`` (9 complementarity solves: ±T_LM, ±T_1, ±T_2, ±T_R and ψ = 0)
   jitted, compile (``lower().compile()``) and steady state (median of ``--repeats``
   calls) apart, once and ``vmap``-ped over ``--samples`` gap offsets;
+* the reduced rating with every gap closed by a uniform δ (a CS offset), from the play to
+  a preload: lost motion, preload force, inner-surface stress, roller load, residual;
 * the gradient of the reduced lost motion with respect to all K gap offsets
   (``jax.grad``), compile and steady state, and its ratio to the forward lost motion
   (the two ±T_LM solves);
@@ -27,6 +29,9 @@ import time
 import numpy as np
 
 ARCMIN = 180 * 60 / np.pi
+
+PRELOAD_STEPS = (0.0, 2.0, 2.5, 3.0, 4.0, 6.0)
+"""µm: every gap closed by δ·n_θ (a uniform CS offset): from the play to a preload."""
 
 
 def timed(f, *args, repeats):
@@ -92,6 +97,11 @@ def main() -> None:
     print(f"| reduced rating, vmap over {args.samples} samples | {cb:.1f} | {sb:.2f} ({sb / args.samples:.2f} per sample) |")
     print(f"| reduced lost motion (2 solves) | {cf:.1f} | {sf:.2f} |")
     print(f"| its gradient in all K offsets | {cg:.1f} | {sg:.2f} ({sg / sf:.2f} × forward) |")
+    print("\n| every gap closed by δ | lost motion | preload | inner-surface von Mises | roller load | residual |\n|---|---|---|---|---|---|")
+    for delta in PRELOAD_STEPS:
+        r = single(-red.conversion * delta * 1e-3)
+        print(f"| {delta:g} µm | {r.lost_motion * ARCMIN:.3f}′ | {float(r.preload):.0f} N | {float(r.stress):.0f} MPa "
+              f"| {float(np.max(r.roller_load)):.1f} N | {float(r.residual):.0e} mm |")
     if curve is None:
         return
     print(f"contact FE curve / one steady reduced rating: {fe_time / s1:.0f}×")

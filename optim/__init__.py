@@ -26,10 +26,16 @@ from ._driver import evaluate as evaluate
 from ._driver import init as init
 from ._driver import run as run
 from ._driver import step as step
+from ._load import Load as Load
+from ._load import load_ratings as load_ratings
+from ._load import load_check as load_check
+from ._load import load_terms as load_terms
+from ._load import margin as margin
 from ._objective import DEFAULT_CHANCE_WEIGHT as DEFAULT_CHANCE_WEIGHT
 from ._objective import DEFAULT_WEIGHTS as DEFAULT_WEIGHTS
 from ._objective import analytic_counterpart as analytic_counterpart
 from ._objective import design_terms as design_terms
+from ._terms import LOAD_TERMS as LOAD_TERMS
 from ._terms import TERMS as TERMS
 from ._objective import between_angles as between_angles
 from ._objective import between_clearances as between_clearances

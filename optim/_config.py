@@ -66,12 +66,14 @@ import numpy as np
 import swgjax
 
 from ._driver import Settings
+from ._load import Load
+from ._terms import LOAD_TERMS
 from ._objective import Objective, analytic_counterpart
 from ._optimize import FEStage
 from ._robust import Robust
 from ._space import COEFFICIENT_KEYS, DEFAULT_BOUNDS, Space, coefficient_bounds, make_space
 
-_TABLES = ("variables", "model", "objective", "optimizer", "fe_stage", "robust", "face_width", "review")  # [review]: read by swgjax review
+_TABLES = ("variables", "model", "objective", "optimizer", "fe_stage", "robust", "face_width", "load", "review")  # [review]: read by swgjax review
 STARTS = ("zero", "design", "conjugate")
 """The starts of a flank modification: ``zero`` (the involute), ``design`` (the base
 design's own coefficients, of the same K) or ``conjugate`` (the conjugate CS space of the
@@ -136,7 +138,7 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
     moved = [k for k in _MOVED if k in objective]
     if moved:
         raise ValueError(f"[objective]: {', '.join(moved)} moved to the [model] table: write them there")
-    objective = _fields(Objective, objective, "objective", hidden=("model", "robust", "face_width"))
+    objective = _fields(Objective, objective, "objective", hidden=("model", "robust", "face_width", "load"))
     robust = robust_from_table(values["robust"]) if "robust" in values else None
     face_width = swgjax.FaceWidth.from_table(values["face_width"]) if "face_width" in values else None
     model = objective_model(values.get("model", {}))
@@ -145,7 +147,9 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
         model = build.keywords["analytic"]
     if robust is not None and swgjax.model_kind(model) == "fem":
         raise ValueError('[robust] needs [model] kind = "analytic" or "corrected": the as-built gears act on the analytic model')
-    objective = Objective(**objective, model=model, robust=robust, face_width=face_width)
+    fields = objective
+    objective = Objective(**_without_load_terms(fields), model=model, robust=robust, face_width=face_width)
+    load = load_from_table(values["load"], objective) if "load" in values else None
     space = make_space(_start(base, starts, objective), variables)
     space.from_box(space.values(space.base))  # every start strictly inside its bounds
     optimizer = dict(values.get("optimizer", {}))
@@ -158,7 +162,43 @@ def config_from_dict(values: dict, design: swgjax.Design | None = None) -> Confi
     fe_stage = FEStage(**_fields(FEStage, fe_stage, "fe_stage"))
     if build is not None:  # every key checked: now the FE solves
         objective = dataclasses.replace(objective, model=build(space.base))
+    if load is not None or "weights" in fields:
+        objective = dataclasses.replace(objective, weights=fields.get("weights", objective.weights), load=None if load is None else load(space.base))
     return Config(space, objective, settings, fe_stage)
+
+
+def _without_load_terms(fields: dict) -> dict:
+    """The ``[objective]`` fields with the load terms' weights left out (their
+    ``[load]`` table is built last; the whole objective is checked again then)."""
+    weights = {n: w for n, w in fields.get("weights", ()) if n not in LOAD_TERMS}
+    if "weights" not in fields:
+        return fields
+    return {**fields, "weights": tuple(weights.items()) or (("uniformity", 1.0),)}
+
+
+def load_from_table(table: dict, objective: Objective):
+    """The builder ``base design → optim.Load`` of a ``[load]`` table, every key checked:
+    the keys of ``swgjax load``'s ``[contact]`` table (:meth:`swgjax.Contact.from_dict`),
+    ``check_samples`` and ``check_seed`` (the final as-built check), a ``[load.rating]``
+    table (:meth:`swgjax.Rating.from_dict`) and a ``[load.robust]`` table (as
+    ``[robust]``: the as-built gears of the load terms)."""
+    if swgjax.model_kind(objective.model) != "analytic":
+        raise ValueError('[load] needs [model] kind = "analytic": the gaps move with the analytic clearances')
+    if objective.face_width is not None:
+        raise ValueError("[load] with [face_width] is invalid: the contact model is of one section; allowed is one of the two")
+    table = dict(table)
+    for sub in ("rating", "robust"):
+        if not isinstance(table.get(sub, {}), dict):
+            raise ValueError(f"[load.{sub}] must be a table")
+    settings = {"rating": swgjax.Rating.from_dict(table.pop("rating", {}), "[load.rating]")}
+    if "robust" in table:
+        settings["robust"] = robust_from_table(table.pop("robust"))
+    settings |= {k: table.pop(k) for k in ("check_samples", "check_seed") if k in table}
+    contact = swgjax.Contact.from_dict(table, "[load]")
+    for key, low in (("check_samples", 1), ("check_seed", 0)):  # before the build, as Load checks them
+        if key in settings:
+            swgjax.check_integer(f"[load] {key}", settings[key], low)
+    return lambda design: Load.of(design, contact, objective.model, **settings)
 
 
 def robust_from_table(table: dict) -> Robust:

@@ -11,9 +11,10 @@ import numpy as np
 
 import swgjax
 
+from ._load import Load, load_terms
 from ._robust import Robust, robust_terms
 from ._teeth import Teeth, teeth
-from ._terms import TERMS, teeth_terms
+from ._terms import LOAD_TERMS, TERMS, teeth_terms
 
 DEFAULT_WEIGHTS = {"uniformity": 1.0, "interference": 10.0, "engagement": 1.0, "contact": 1.0}
 DEFAULT_CHANCE_WEIGHT = 10.0
@@ -47,6 +48,8 @@ class Objective:
         face_width: the cup's face width (:class:`swgjax.FaceWidth`), or None (the planar
             problem). With it every term is the face-width average of the term at each
             section (docs/theory.md §13), so that the whole face width shares the load.
+        load: the gear under load (:class:`optim.Load`: the reduced contact model of the
+            base design), or None; the terms of :data:`optim.LOAD_TERMS` need it.
     """
 
     weights: tuple[tuple[str, float], ...] = tuple(DEFAULT_WEIGHTS.items())
@@ -63,9 +66,17 @@ class Objective:
     positions: int = 1
     robust: Robust | None = None
     face_width: swgjax.FaceWidth | None = None
+    load: Load | None = None
 
     def __post_init__(self):
         weights = dict(self.weights)
+        if self.load is not None and not isinstance(self.load, Load):
+            raise ValueError(f"load={self.load!r} is invalid: allowed is None or an optim.Load")
+        if self.load is None and any(weights.get(n, 0.0) for n in LOAD_TERMS):
+            on = ", ".join(n for n in LOAD_TERMS if weights.get(n, 0.0))
+            raise ValueError(f"weight of {on} > 0 needs a [load] table (the reduced contact model they are computed on)")
+        if self.load is not None and self.face_width is not None:
+            raise ValueError("face_width with load is invalid: the contact model is of one section; allowed is one of the two")
         if self.face_width is not None and not isinstance(self.face_width, swgjax.FaceWidth):
             raise ValueError(f"face_width={self.face_width!r} is invalid: allowed is None or a swgjax.FaceWidth")
         if self.face_width is not None and self.robust is not None:
@@ -133,9 +144,11 @@ def design_terms(t: Teeth, design, objective: Objective) -> dict:
     if objective.face_width is not None:
         return face_width_terms(design, objective)
     terms = teeth_terms(t, design, objective, between_clearances(design, objective))
+    weights = dict(objective.weights)
+    if objective.load is not None:
+        terms |= load_terms(design, objective.load, weights)
     if objective.robust is None:
         return terms
-    weights = dict(objective.weights)
     robust = robust_terms(design, objective)
     return terms | {n: v for n, v in robust.items() if weights.get(n, 0.0)}
 

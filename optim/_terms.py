@@ -30,9 +30,14 @@ import swgjax
 
 from ._teeth import UM, Teeth
 
-TERMS = ("uniformity", "interference", "engagement", "mean", "play", "stress", "contact", "chance")
+LOAD_TERMS = ("lost_motion", "stiffness", "share", "preload")
+"""The terms of the gear under load (:mod:`optim._load`)."""
+
+TERMS = ("uniformity", "interference", "engagement", "mean", "play", "stress", "contact", "chance",
+         "lost_motion", "stiffness", "share", "preload")
 """Every objective term; ``chance`` (the robust objective's chance constraint on
-interference over the mesh cycle, :mod:`optim._robust`) needs a ``[robust]`` table."""
+interference over the mesh cycle, :mod:`optim._robust`) needs a ``[robust]`` table, the
+last four (the gear under load, :mod:`optim._load`) a ``[load]`` table."""
 
 
 def smooth_step(t):
@@ -92,8 +97,8 @@ def teeth_terms(t: Teeth, design, objective, between: Teeth | None = None) -> di
             out[name] = jnp.sum(u * (t.j_plus + t.j_minus)) / total
         elif name == "stress":
             out[name] = hinge(rim_stress(design, o) - o.stress_allow, 1.0)
-        elif name == "chance":
-            continue  # a term of the as-built gears (optim._robust), not of one set of clearances
+        elif name == "chance" or name in LOAD_TERMS:
+            continue  # terms of the as-built gears (optim._robust) or of the load (optim._load)
         elif name == "contact":
             near = jax.nn.sigmoid(t.j_plus / eps) * jax.nn.sigmoid((o.contact_threshold * UM - t.j_plus) / eps)
             out[name] = -jnp.sum(engaged * near)

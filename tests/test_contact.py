@@ -15,6 +15,7 @@ import swgjax
 from swgjax.contact._curve import assemble
 from swgjax.contact._measure import measure
 from swgjax.contact._problem import problem
+from swgjax.fem._element import von_mises
 
 ARCMIN = 180 * 60 / math.pi
 COARSE = swgjax.Contact(resolution="coarse")
@@ -148,6 +149,25 @@ def test_reduced_reproduces_the_contact_fe(curve, reduced, reduced_rating):
     pairs += [(s.psi, s.torque) for br in curve.branches for s in br.states if 0.05 * rating.rated <= abs(s.torque) <= 0.45 * rating.rated]
     for psi, torque in pairs:
         assert float(state(reduced, zero, psi).torque) == pytest.approx(torque, rel=0.02)
+
+
+def test_reduced_assembly_stress_and_preload(curve, reduced_rating, preloaded):
+    # clear at assembly: the inner surface's stress and the roller loads are the FE's on its rollers
+    assembly = curve.preload.state
+    assert float(reduced_rating.stress) == pytest.approx(assembly.inner_max, rel=1e-7)  # the assembly converged to 1e-9: measured 4e-9
+    np.testing.assert_allclose(np.asarray(reduced_rating.roller_load), assembly.roller_load, rtol=1e-6)
+    assert float(reduced_rating.preload) < 1e-9
+    # examples/gear.toml interferes by 25 µm: the linear response of the ring (the reduced
+    # model) against the FE's nonlinear assembly, measured +7 % in force, −4 % in stress
+    prob, _, _, state = preloaded
+    red = swgjax.reduced_contact(prob.design, COARSE)
+    r = jax.jit(swgjax.reduced_state)(red, jnp.zeros_like(red.xi), 0.0)
+    assert float(r.residual) < 1e-12
+    force = 2 * float(red.width) * float(jnp.sum(r.lam))
+    assert force == pytest.approx(2 * state.tooth_force.sum(), rel=0.1)
+    stress = float(jnp.max(von_mises(red.stress + red.stress_load @ r.lam)))
+    assert stress == pytest.approx(state.inner_max, rel=0.06)
+    assert stress > float(reduced_rating.stress) + 200  # MPa: the preload's own bending
 
 
 def test_reduced_lost_motion_gradient(reduced):

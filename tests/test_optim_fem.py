@@ -60,7 +60,11 @@ def test_cli_fe_stage_descends_from_the_analytic_optimum_and_reports_the_stages(
     assert fem["final"]["objective"] < fem["initial"]["objective"]  # and lowers the FE objective
     assert len(fem["history"]["objective"]) == fem["steps"] <= 4
     assert payload["final"] == {k: fem["final"][k] for k in ("design", "objective")}
-    assert swgjax.design_to_dict(swgjax.load_design(out)) == fem["final"]["design"]  # the FE optimum
+    # the FE optimum: the file holds degrees, read back through radians (to an ulp)
+    written = swgjax.design_to_dict(swgjax.load_design(out))
+    assert written.keys() == fem["final"]["design"].keys()
+    for key, value in fem["final"]["design"].items():
+        assert written[key] == (pytest.approx(value, rel=1e-15) if isinstance(value, float) else value), key
     for stage in payload["stages"]:
         assert len(stage["teeth"]["j_plus"]) == len(stage["check"]["j_plus"]) == 36
 

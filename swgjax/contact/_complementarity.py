@@ -87,17 +87,20 @@ def _iterate(red, offset, target, torque_given, z0, scales):
     return jax.lax.fori_loop(0, ITERATIONS, body, z0)
 
 
-def reduced_state(red, offset, target, *, torque: bool = False, start=0.0) -> ReducedState:
+def reduced_state(red, offset, target, *, torque: bool = False, start=0.0, lam=None) -> ReducedState:
     """The :class:`ReducedState` at the hub rotation ψ = ``target`` (rad) or, with
-    ``torque``, at the torque ``target`` (N·m), from the hub rotation ``start`` (rad);
-    ``offset`` (K,) mm is added to every gap (:func:`swgjax.reduced_gaps`). Traced
-    (``jit`` with ``torque`` static, ``vmap``, ``grad``: implicit derivatives)."""
+    ``torque``, at the torque ``target`` (N·m), from the hub rotation ``start`` (rad)
+    and the multipliers ``lam`` (K,) (None: zero; a preloaded gear starts best from
+    its state at ψ = 0); ``offset`` (K,) mm is added to every gap
+    (:func:`swgjax.reduced_gaps`). Traced (``jit`` with ``torque`` static, ``vmap``,
+    ``grad``: implicit derivatives; none through the start)."""
     if jnp.shape(offset) != red.xi.shape:
         raise ValueError(f"offset has shape {jnp.shape(offset)}: allowed is {red.xi.shape}, one per point of the ReducedContact")
     torque_given = torque
     held = jax.lax.stop_gradient((red, offset, target))
     scales = _scales(held[0])
-    z0 = jnp.concatenate([jnp.zeros_like(offset), jnp.asarray(start, offset.dtype)[None]])
+    w0 = jnp.zeros_like(offset) if lam is None else jax.lax.stop_gradient(lam) * scales[0]
+    z0 = jnp.concatenate([w0, jnp.asarray(start, offset.dtype)[None]])
     z = jax.lax.stop_gradient(_iterate(*held, torque_given, z0, scales))
     J = _equations(z, *held, torque_given, MU[1], scales)[1]
     z = z - jnp.linalg.solve(J, _equations(z, red, offset, target, torque_given, MU[1], scales)[0])

@@ -9,11 +9,14 @@ point's flank edge, its torque and its roller loads:
     nodes     e = e₀ + v ψ + E λ      (mm)
     torque    T = t₀ + k ψ + h·λ      (N·m)
     rollers   R = R₀ + B λ            (N)
+    stress    σ = σ₀ + S λ            (MPa, on the rim's inner surface)
 
 with E the nodes' response to unit forces along the points' gap gradients, v their
 motion with ψ, h the arm of each force and k the ring's torsional stiffness without
-contact (the cup). The gaps are the FE's own functions of the nodes, not linearized (a
-point that slides under the CS tooth's tip meets the tip circle, as in the FE), plus an
+contact (the cup); σ is the Cauchy stress at the Gauss points of the inner surface,
+where the preload's stress limit is judged. The gaps are the FE's own functions of the
+nodes, not linearized (a point that slides under the CS tooth's tip meets the tip
+circle, as in the FE), plus an
 offset from a clearance model (:func:`reduced_gaps`): g = c(e, ψ) + o. The contact is the
 complementarity problem λ ≥ 0, g ≥ 0, λ·g = 0 (:mod:`swgjax.contact._complementarity`).
 """
@@ -30,7 +33,8 @@ from .._backlash import tooth_backlash
 from .._geometry import geometry
 from .._infra._units import number
 from .._model import tooth_by_tooth
-from ..fem._system import local_forces
+from ..fem._post import inner_surface
+from ..fem._system import local_forces, to_global
 from ._curve import on_rollers
 from ._measure import _moment, _roller_groups
 from ._newton import condense, factor, residual, tie_matrix
@@ -67,6 +71,8 @@ class ReducedContact(NamedTuple):
     torque: jax.Array  # t₀: the torque at ψ = 0 without contact, N·m
     rollers: jax.Array  # (R,) R₀: the radial roller loads without contact, N
     roller_load: jax.Array  # (R, K) B = ∂R/∂λ, N per N/mm
+    stress: jax.Array  # (P, 2, 2) σ₀: the Cauchy stress at the inner surface's Gauss points without contact, MPa
+    stress_load: jax.Array  # (P, 2, 2, K) S = ∂σ/∂λ, MPa per N/mm
     conversion: jax.Array  # (K,) |n·e_θ|: a circumferential clearance j moves the gap by conversion·j
     reference: jax.Array  # (T, 2) the FE's flank clearances (− flank, + flank): min over the flank of g/conversion, mm
     phi: jax.Array  # (T,) the teeth's axis angles, rad
@@ -110,6 +116,12 @@ def reduced_contact(design, contact: Contact = Contact(), cutoff: float = CUTOFF
     groups = _roller_groups(prob) if prob.system.support == "rollers" else []
     R0 = np.array([float(np.sum(np.asarray(F0)[2 * inner[g]])) * b for g in groups])
     B = np.array([dF[2 * inner[g]].sum(0) * b for g in groups]).reshape(len(groups), len(keep))
+    # the inner surface's stress, linearized in λ like the nodes
+    elements, _, cauchy = inner_surface(prob.mesh, contact.material, contact.nonlinear)
+    X = jnp.asarray(prob.X)
+    on_inner = lambda q: cauchy(to_global(q, X, prob.system)[prob.mesh.elements[elements]]).reshape(-1, 2, 2)
+    sigma0, dsigma = jax.linearize(on_inner, jnp.asarray(free.q))
+    S = np.asarray(jax.vmap(dsigma, in_axes=1, out_axes=-1)(jnp.asarray(W[:n2])))
     x, n = pd.x[keep], pd.normal[keep]
     r = np.hypot(x[:, 0], x[:, 1])
     conversion = np.abs(n[:, 0] * x[:, 1] / r - n[:, 1] * x[:, 0] / r)
@@ -122,7 +134,7 @@ def reduced_contact(design, contact: Contact = Contact(), cutoff: float = CUTOFF
         design, *(jnp.asarray(v) for v in (
             (prob.X + u)[nodes], dy[:n2].reshape(N, 2)[nodes], W[:n2].reshape(N, 2, -1)[nodes], p.xi[keep], p.corner[keep],
             p.phi_b[keep], p.side[keep], tooth, 0.5 * (C + C.T), per_nu * W[n2], per_nu * dy[n2], per_nu * free.nu, R0, B,
-            conversion, reference, prob.phi, b)))
+            sigma0, S, conversion, reference, prob.phi, b)))
 
 
 def reduced_gaps(red: ReducedContact, design=None, model=None, root_offset=0.0, space_offset=0.0, *, as_built=None) -> jax.Array:

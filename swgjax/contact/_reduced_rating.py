@@ -9,6 +9,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from ..fem._element import von_mises
 from ._complementarity import reduced_state
 from ._reduced import ReducedContact, point_gap
 from ._settings import Rating
@@ -27,6 +28,7 @@ class ReducedRating(NamedTuple):
     share: jax.Array  # (2, 4) the most loaded tooth's part of the contact torque at each twist
     preload: jax.Array  # the total contact force at ψ = 0 (both halves), N
     roller_load: jax.Array  # (R,) the radial roller loads at ψ = 0, N
+    stress: jax.Array  # the largest von Mises stress on the rim's inner surface at ψ = 0, MPa
     residual: jax.Array  # the largest complementarity residual of the solves, mm
 
 
@@ -71,13 +73,13 @@ def reduced_rating(red: ReducedContact, offset, rating: Rating = Rating()) -> Re
     d = jnp.array([1.0, -1.0])[:, None]
     targets = (d * torques).ravel()
     starts = jnp.repeat(d[:, 0] * psi_s, 4)
-    states = jax.vmap(lambda t, s: reduced_state(red, offset, t, torque=True, start=s))(targets, starts)
+    zero = reduced_state(red, offset, 0.0)
+    states = jax.vmap(lambda t, s: reduced_state(red, offset, t, torque=True, start=s, lam=zero.lam))(targets, starts)
     twist = states.psi.reshape(2, 4)
     p = jnp.abs(twist)
     stiffness = jnp.stack([torques[1] / p[:, 1], (torques[2] - torques[1]) / (p[:, 2] - p[:, 1]),
                            (torques[3] - torques[2]) / (p[:, 3] - p[:, 2])], -1)
     share = jax.vmap(lambda lam: _share(red, lam))(states.lam).reshape(2, 4)
-    zero = reduced_state(red, offset, 0.0)
     return ReducedRating(
         first_contact=psi_s,
         twist=twist,
@@ -86,5 +88,6 @@ def reduced_rating(red: ReducedContact, offset, rating: Rating = Rating()) -> Re
         share=share,
         preload=2 * red.width * jnp.sum(zero.lam),
         roller_load=red.rollers + red.roller_load @ zero.lam,
+        stress=jnp.max(von_mises(red.stress + red.stress_load @ zero.lam)),
         residual=jnp.maximum(jnp.max(states.residual), zero.residual),
     )

@@ -259,6 +259,22 @@ class RimStress(NamedTuple):
 _INNER_POINTS = tuple((float(a), -1.0) for a in (-np.sqrt(0.6), 0.0, np.sqrt(0.6)))  # Gauss points on η = −1
 
 
+def inner_surface(mesh, material, nonlinear: bool):
+    """(the rim elements with an edge on r_in, the Θ of their Gauss points on it (rad,
+    flattened), σ(u_e): the Cauchy stress (E, 3, 2, 2) MPa at those points of the
+    elements' displacements u_e (E, 8, 2), traceable)."""
+    rim = np.flatnonzero(mesh.tooth_of < 0)
+    on_inner = np.zeros(len(mesh.nodes), bool)
+    on_inner[mesh.inner] = True
+    first = mesh.elements[rim]
+    inner = rim[on_inner[first[:, 0]] & on_inner[first[:, 1]]]  # η = −1 edge on r_in
+    Xi = mesh.nodes[mesh.elements[inner]]
+    n_inner, dn_inner = tables(_INNER_POINTS)
+    theta = np.asarray(_angle(np.einsum("ga,eai->egi", n_inner, Xi))).ravel()
+    E, nu = float(material.E), float(material.nu)
+    return inner, theta, lambda ue: batched_cauchy(Xi, ue, E, nu, nonlinear, dn_inner)
+
+
 def rim_von_mises(mesh, u, material, nonlinear: bool) -> RimStress:
     """Von Mises stress in the rim: over its Gauss points, and along the inner surface."""
     E, nu = float(material.E), float(material.nu)
@@ -269,14 +285,8 @@ def rim_von_mises(mesh, u, material, nonlinear: bool) -> RimStress:
     pts = np.einsum("ga,eai->egi", n_gauss, X)
     e, q = np.unravel_index(np.argmax(vm), vm.shape)
     p = pts[e, q]
-    on_inner = np.zeros(len(mesh.nodes), bool)
-    on_inner[mesh.inner] = True
-    first = mesh.elements[rim]
-    inner = rim[on_inner[first[:, 0]] & on_inner[first[:, 1]]]  # η = −1 edge on r_in
-    Xi = mesh.nodes[mesh.elements[inner]]
-    n_inner, dn_inner = tables(_INNER_POINTS)
-    vi = np.asarray(compiled_von_mises(batched_cauchy(Xi, u[mesh.elements[inner]], E, nu, nonlinear, dn_inner))).ravel()
-    ti = np.asarray(_angle(np.einsum("ga,eai->egi", n_inner, Xi))).ravel()
+    inner, ti, cauchy = inner_surface(mesh, material, nonlinear)
+    vi = np.asarray(compiled_von_mises(cauchy(u[mesh.elements[inner]]))).ravel()
     order = np.argsort(ti)
     vi, ti = vi[order], ti[order]
     k = int(np.argmax(vi))
