@@ -49,6 +49,11 @@ Example (every table and key is optional; the values shown are the defaults)::
     # length = 22.0         # of swgjax.FaceWidth)
     # sections = 5
 
+    [load]                  # the gear under load (not by default): the load terms on the
+    # resolution = "coarse" # reduced contact model, the keys of swgjax load's [contact]
+    # stress_limit = 420.0  # table, see docs/optim.md "Load terms"; [load.rating] and
+    #                       # [load.robust] (as [robust]) below it
+
     [fe_stage]              # the FE stage (kind = "fem"), see docs/optim.md
     steps = 40              # L-BFGS steps of the FE stage
     rtol = 1e-9
@@ -67,11 +72,11 @@ import swgjax
 
 from ._driver import Settings
 from ._load import Load
-from ._terms import LOAD_TERMS
 from ._objective import Objective, analytic_counterpart
 from ._optimize import FEStage
 from ._robust import Robust
 from ._space import COEFFICIENT_KEYS, DEFAULT_BOUNDS, Space, coefficient_bounds, make_space
+from ._terms import LOAD_TERMS
 
 _TABLES = ("variables", "model", "objective", "optimizer", "fe_stage", "robust", "face_width", "load", "review")  # [review]: read by swgjax review
 STARTS = ("zero", "design", "conjugate")

@@ -98,6 +98,8 @@ class Objective:
         kind = swgjax.model_kind(self.model)  # a TypeError for anything else
         if kind == "fem" and self.robust is not None:
             raise ValueError("robust with the FE model is invalid: the as-built gears act on the analytic model (kind = \"analytic\")")
+        if kind != "analytic" and self.load is not None:
+            raise ValueError(f'load with the {kind} model is invalid: the gaps move with the analytic clearances (kind = "analytic")')
         if kind == "fem" and self.face_width is not None:
             raise ValueError("face_width with the FE model is invalid: a study over the sections runs on the analytic model (kind = \"analytic\")")
         positive = ("engage_width", "softness", "contact_threshold", "stress_allow", "youngs_modulus")
