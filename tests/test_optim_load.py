@@ -1,7 +1,8 @@
 """The load terms of optim (optim._load, docs/optim.md "Load terms"): the reduced contact
 model of the base design moved by the analytic clearances, nominal and as-built.
 
-One reduced model of the profile optimum (coarse mesh), built once.
+One reduced model of the profile optimum (coarse mesh), built once; the tests on it are
+slow (minutes: it compiles the reduced rating and its gradient).
 """
 
 import dataclasses
@@ -60,6 +61,7 @@ def test_bad_load_tables_fail_before_the_build(values, message):
     assert message in str(e.value)
 
 
+@pytest.mark.slow  # the reduced contact model of the profile optimum, built once for the module
 def test_base_design_gives_the_contact_fe_gaps(study, rate, terms):
     # at the base design the offsets vanish: the terms are the reduced model's own rating
     load = study.objective.load
@@ -74,6 +76,7 @@ def test_base_design_gives_the_contact_fe_gaps(study, rate, terms):
     assert float(own.stress) == pytest.approx(348.65, abs=0.01)  # the contact FE's on the rollers (docs/contact.md §7)
 
 
+@pytest.mark.slow  # the reduced contact model of the profile optimum, built once for the module
 def test_uniform_cs_offset_moves_every_gap_by_its_conversion(study, rate, terms):
     # a uniform CS offset a moves every analytic clearance by exactly a (docs/profiles.md §1),
     # so the study's gaps are the contact FE's less n_θ·a, an independent path
@@ -88,6 +91,7 @@ def test_uniform_cs_offset_moves_every_gap_by_its_conversion(study, rate, terms)
     assert 0.9 < float(moved["lost_motion"]) < 1.0
 
 
+@pytest.mark.slow  # the reduced contact model of the profile optimum, built once for the module
 def test_lost_motion_gradient_matches_finite_differences(study):
     space, objective = study.space, study.objective
     weights = {"lost_motion": 1.0}
@@ -104,6 +108,7 @@ def test_lost_motion_gradient_matches_finite_differences(study):
     assert float(forward) == pytest.approx(float(reverse), rel=1e-9)
 
 
+@pytest.mark.slow  # the reduced contact model of the profile optimum, built once for the module
 def test_as_built_pitch_offsets_equal_the_exact_tooth_offsets(study):
     # the first-order as-built offsets of pitch errors equal the exact tooth_backlash with
     # those root offsets (a second code path), to the second order of the 2 µm errors
@@ -122,6 +127,7 @@ def test_as_built_pitch_offsets_equal_the_exact_tooth_offsets(study):
         np.testing.assert_allclose(np.asarray(offsets[s]), np.asarray(exact), atol=2e-5)  # mm
 
 
+@pytest.mark.slow  # the reduced contact model of the profile optimum, built once for the module
 def test_the_study_report_and_its_as_built_check(study):
     # what swgjax optimize prints for a load study: the nominal report and the fresh as-built gears
     from optim._cli import format_load, format_load_check
