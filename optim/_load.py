@@ -123,11 +123,17 @@ def as_built_offsets(design, load: Load) -> jax.Array:
     return jax.vmap(one)(errors)
 
 
+def nominal_offsets(design, load: Load):
+    """(the reduced model as arrays, the gap offsets o = n_θ·(j(x) − j(x₀)) (K,) mm of
+    ``design`` x against the base design x₀)."""
+    red = jax.tree_util.tree_map(jnp.asarray, load.reduced)
+    return red, swgjax.reduced_gaps(red, design, load.model) - jnp.asarray(load.base)
+
+
 def load_ratings(design, load: Load) -> swgjax.ReducedRating:
     """The :class:`swgjax.ReducedRating` of ``design`` (traced): of the nominal gear, or
     with ``load.robust`` of each as-built gear (a leading axis S)."""
-    red = jax.tree_util.tree_map(jnp.asarray, load.reduced)
-    offset = swgjax.reduced_gaps(red, design, load.model) - jnp.asarray(load.base)
+    red, offset = nominal_offsets(design, load)
     if load.robust is None:
         return swgjax.reduced_rating(red, offset, load.rating)
     return jax.vmap(lambda o: swgjax.reduced_rating(red, offset + o, load.rating))(as_built_offsets(design, load))
@@ -173,8 +179,7 @@ def load_check(design, load: Load) -> dict:
         raise ValueError("load_check needs [load.robust]: the tolerances of the as-built gears")
     samples, seed = load.check_samples, load.check_seed
     fresh = dataclasses.replace(load, robust=dataclasses.replace(load.robust, samples=max(samples, 2), seed=seed))
-    red = jax.tree_util.tree_map(jnp.asarray, load.reduced)
-    offset = swgjax.reduced_gaps(red, design, load.model) - jnp.asarray(load.base)
+    red, offset = nominal_offsets(design, load)
     gears = np.asarray(as_built_offsets(design, fresh))[:samples]
     rate = jax.jit(jax.vmap(lambda o: swgjax.reduced_rating(red, offset + o, load.rating)))
     parts = []
